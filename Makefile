@@ -1,0 +1,30 @@
+# The two commands of the README: `make demo` and `make test`.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: demo test install bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[all]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/fblin analyze src/fblin/models/duffing.toml
+	$(BIN)/fblin analyze src/fblin/models/elastic_arm.toml
+	$(BIN)/python examples/paper_checks.py
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not slow"
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/bench_mass_chain.py
+	$(BIN)/python benchmarks/bench_duffing_feedback.py
+
+clean:
+	rm -rf $(VENV) build src/*.egg-info .pytest_cache

@@ -1,0 +1,1 @@
+"""Bundled example model files (TOML), one per source example."""

@@ -1,0 +1,1 @@
+"""Symbolic feedback-linearisation analysis (SymPy)."""

@@ -1,0 +1,109 @@
+r"""The one boundary where symbolic results become numeric functions.
+
+:class:`NumericFunction` turns a SymPy expression or matrix in the states (and
+optional extra arguments such as the new input :math:`v`) into a NumPy-vectorised
+callable: one state ``(n,)`` gives one value, a batch ``(B, n)`` gives ``B``
+values stacked along the first axis.  Parameters are replaced by their numeric
+values before code generation; a parameter without a value is an error that
+names it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import sympy as sp
+
+from ..exceptions import DimensionError
+
+__all__ = ["NumericFunction"]
+
+
+def _as_exprs(expr: Any) -> tuple[list[sp.Expr], tuple[int, ...]]:
+    if isinstance(expr, sp.MatrixBase):
+        shape = expr.shape
+        if shape[1] == 1:
+            shape = (shape[0],)
+        return list(expr), shape
+    return [sp.sympify(expr)], ()
+
+
+class NumericFunction:
+    r"""A vectorised numeric version of a SymPy expression in the states.
+
+    Parameters
+    ----------
+    expr : sympy.Expr or sympy.Matrix
+        Column matrices evaluate to shape ``(k,)``; other matrices keep their
+        shape; scalars give floats.
+    states : sequence of sympy.Symbol
+        The state variables, in the order of the state vector.
+    extra : sequence of sequences of sympy.Symbol, optional
+        Further argument groups after the state, e.g. ``[(v,)]`` for the new
+        input of a linearising feedback.
+    params : mapping of sympy.Symbol to float, optional
+        Values substituted before code generation.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> x1, x2 = sp.symbols("x1 x2", real=True)
+    >>> fn = NumericFunction(x1 * x2 + 1, [x1, x2])
+    >>> fn([2.0, 3.0])
+    7.0
+    >>> fn([[2.0, 3.0], [0.0, 1.0]])
+    array([7., 1.])
+    """
+
+    def __init__(
+        self,
+        expr: Any,
+        states: Sequence[sp.Symbol],
+        *,
+        extra: Sequence[Sequence[sp.Symbol]] = (),
+        params: Mapping[sp.Symbol, float] | None = None,
+    ) -> None:
+        exprs, shape = _as_exprs(expr)
+        if params:
+            exprs = [e.subs(params) for e in exprs]
+        self.states = tuple(states)
+        self.extra = tuple(tuple(g) for g in extra)
+        self.shape = shape
+        args = [*self.states, *(s for g in self.extra for s in g)]
+        missing = set().union(*(e.free_symbols for e in exprs)) - set(args) if exprs else set()
+        if missing:
+            names = sorted(s.name for s in missing)
+            raise DimensionError(
+                f"cannot evaluate numerically: symbols {names} have no value; "
+                "give them values with params= or AffineSystem.subs()"
+            )
+        self._n_out = len(exprs)
+        self._func = sp.lambdify(args, exprs, modules="numpy", cse=True)
+
+    def __call__(self, x: Any, *extra: Any) -> Any:
+        xa = np.asarray(x, dtype=float)
+        n = len(self.states)
+        if xa.ndim not in (1, 2) or xa.shape[-1] != n:
+            raise DimensionError(f"x: expected shape ({n},) or (B, {n}), got {xa.shape}")
+        if len(extra) != len(self.extra):
+            raise DimensionError(f"expected {len(self.extra)} argument(s) after x, got {len(extra)}")
+        batch = xa.shape[:-1]
+        cols = [xa[..., i] for i in range(n)]
+        for group, value in zip(self.extra, extra):
+            va = np.asarray(value, dtype=float)
+            k = len(group)
+            if k == 1 and va.shape in ((), batch):
+                va = va[..., None]
+            if va.shape not in ((k,), (*batch, k)):
+                raise DimensionError(
+                    f"argument for {[s.name for s in group]}: expected shape ({k},) or {(*batch, k)}, got {va.shape}"
+                )
+            cols.extend(np.broadcast_to(va[..., j], batch) for j in range(k))
+        values = self._func(*cols)
+        out = np.stack([np.broadcast_to(np.asarray(v, dtype=float), batch) for v in values], axis=-1)
+        out = out.reshape(*batch, *self.shape)
+        if not batch and not self.shape:
+            return float(out)
+        return out

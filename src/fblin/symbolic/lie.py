@@ -1,0 +1,153 @@
+r"""Lie derivatives and Lie brackets.
+
+Conventions (Isidori, *Nonlinear Control Systems*, 3rd ed., §1.2):
+
+* :math:`L_f \varphi = \frac{\partial\varphi}{\partial x} f`, and
+  :math:`L_f^k \varphi = L_f(L_f^{k-1}\varphi)` with :math:`L_f^0\varphi = \varphi`;
+* Lie bracket :math:`[f, g] = \frac{\partial g}{\partial x} f - \frac{\partial f}{\partial x} g`,
+  :math:`\mathrm{ad}_f^0 g = g`, :math:`\mathrm{ad}_f^k g = [f, \mathrm{ad}_f^{k-1} g]`;
+* Röbenack et al. (2012) use :math:`\mathrm{ad}_{-f}`:
+  :math:`\mathrm{ad}_{-f}^k g = (-1)^k \mathrm{ad}_f^k g`, see :func:`ad_minus`;
+* for a covector field :math:`\omega` (a row),
+  :math:`L_f\omega = f^T \left(\frac{\partial \omega^T}{\partial x}\right)^T + \omega \frac{\partial f}{\partial x}`,
+  which satisfies :math:`L_f\, d\lambda = d(L_f \lambda)`.
+
+All functions take SymPy objects and return SymPy objects; vector fields are
+column matrices, covector fields are row matrices.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import sympy as sp
+
+from ..exceptions import DimensionError
+
+__all__ = [
+    "lie_derivative",
+    "lie_derivatives",
+    "lie_bracket",
+    "ad",
+    "ad_minus",
+    "lie_derivative_covector",
+    "jacobian",
+]
+
+
+def _col(v: sp.MatrixBase | Sequence[sp.Expr], n: int, what: str) -> sp.Matrix:
+    m = sp.Matrix(v)
+    if m.shape == (1, n):
+        m = m.T
+    if m.shape != (n, 1):
+        raise DimensionError(f"{what}: expected a vector field with {n} components, got shape {m.shape}")
+    return m
+
+
+def jacobian(v: sp.MatrixBase | Sequence[sp.Expr], states: Sequence[sp.Symbol]) -> sp.Matrix:
+    r"""Jacobian :math:`\partial v/\partial x` of a column of expressions."""
+    return sp.Matrix(v).jacobian(list(states))
+
+
+def _lie_scalar(phi: sp.Expr, f: sp.Matrix, states: Sequence[sp.Symbol]) -> sp.Expr:
+    return sp.Add(*[sp.diff(phi, x) * fx for x, fx in zip(states, f) if fx != 0 and phi.has(x)])
+
+
+def lie_derivative(phi: sp.Expr, f: sp.MatrixBase | Sequence[sp.Expr], states: Sequence[sp.Symbol],
+                   order: int = 1) -> sp.Expr:
+    r"""The Lie derivative :math:`L_f^k \varphi` of a scalar field.
+
+    Parameters
+    ----------
+    phi : sympy.Expr
+        Scalar field :math:`\varphi(x)`.
+    f : column matrix or sequence
+        Vector field :math:`f(x)`.
+    states : sequence of sympy.Symbol
+    order : int, default 1
+        :math:`k \ge 0`.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> x1, x2 = sp.symbols("x1 x2")
+    >>> lie_derivative(x1**2, [x2, -x1], [x1, x2])
+    2*x1*x2
+    >>> lie_derivative(x1, [x2, -x1], [x1, x2], order=2)
+    -x1
+    """
+    return lie_derivatives(phi, f, states, order)[-1]
+
+
+def lie_derivatives(phi: sp.Expr, f: sp.MatrixBase | Sequence[sp.Expr], states: Sequence[sp.Symbol],
+                    order: int) -> list[sp.Expr]:
+    r"""The list :math:`[\varphi, L_f\varphi, \dots, L_f^k\varphi]` (length ``order + 1``)."""
+    if not isinstance(order, int) or order < 0:
+        raise DimensionError(f"order: expected a non-negative integer, got {order!r}")
+    fv = _col(f, len(states), "f")
+    out = [sp.sympify(phi)]
+    for _ in range(order):
+        out.append(_lie_scalar(out[-1], fv, states))
+    return out
+
+
+def lie_bracket(f: sp.MatrixBase | Sequence[sp.Expr], g: sp.MatrixBase | Sequence[sp.Expr],
+                states: Sequence[sp.Symbol]) -> sp.Matrix:
+    r"""The Lie bracket :math:`[f, g] = \frac{\partial g}{\partial x}f - \frac{\partial f}{\partial x}g`.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> x1, x2 = sp.symbols("x1 x2")
+    >>> lie_bracket([x2, 0], [0, 1], [x1, x2]).T
+    Matrix([[-1, 0]])
+    """
+    n = len(states)
+    fv, gv = _col(f, n, "f"), _col(g, n, "g")
+    return jacobian(gv, states) * fv - jacobian(fv, states) * gv
+
+
+def ad(f: sp.MatrixBase | Sequence[sp.Expr], g: sp.MatrixBase | Sequence[sp.Expr],
+       states: Sequence[sp.Symbol], k: int = 1) -> sp.Matrix:
+    r""":math:`\mathrm{ad}_f^k g` with :math:`\mathrm{ad}_f g = [f, g]`."""
+    if not isinstance(k, int) or k < 0:
+        raise DimensionError(f"k: expected a non-negative integer, got {k!r}")
+    out = _col(g, len(states), "g")
+    for _ in range(k):
+        out = lie_bracket(f, out, states)
+    return out
+
+
+def ad_minus(f: sp.MatrixBase | Sequence[sp.Expr], g: sp.MatrixBase | Sequence[sp.Expr],
+             states: Sequence[sp.Symbol], k: int = 1) -> sp.Matrix:
+    r""":math:`\mathrm{ad}_{-f}^k g = (-1)^k\,\mathrm{ad}_f^k g` (Röbenack et al., eq 4)."""
+    return (-1) ** k * ad(f, g, states, k)
+
+
+def lie_derivative_covector(omega: sp.MatrixBase | Sequence[sp.Expr], f: sp.MatrixBase | Sequence[sp.Expr],
+                            states: Sequence[sp.Symbol], order: int = 1) -> sp.Matrix:
+    r"""Lie derivative :math:`L_f^k\omega` of a covector field (returned as a row).
+
+    :math:`L_f\omega = \left(\frac{\partial\omega^T}{\partial x} f\right)^T + \omega\frac{\partial f}{\partial x}`.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> x1, x2 = sp.symbols("x1 x2")
+    >>> lam = x1 * x2
+    >>> w = sp.Matrix([[x2, x1]])                       # d(lam)
+    >>> f = [x2, -x1]
+    >>> lie_derivative_covector(w, f, [x1, x2]) == sp.Matrix([[lie_derivative(lam, f, [x1, x2])]]).jacobian([x1, x2])
+    True
+    """
+    n = len(states)
+    fv = _col(f, n, "f")
+    w = sp.Matrix(omega)
+    if w.shape == (n, 1):
+        w = w.T
+    if w.shape != (1, n):
+        raise DimensionError(f"omega: expected a covector with {n} components, got shape {w.shape}")
+    jf = jacobian(fv, states)
+    for _ in range(order):
+        w = (jacobian(w.T, states) * fv).T + w * jf
+    return w

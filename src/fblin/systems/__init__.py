@@ -1,0 +1,1 @@
+"""System specifications: AffineSystem, model files, example factories."""
