@@ -103,7 +103,7 @@ class NumericFunction:
             cols.extend(np.broadcast_to(va[..., j], batch) for j in range(k))
         values = self._func(*cols)
         out = np.stack([np.broadcast_to(np.asarray(v, dtype=float), batch) for v in values], axis=-1)
-        out = out.reshape(*batch, *self.shape)
+        out = out.reshape((*batch, *self.shape))
         if not batch and not self.shape:
             return float(out)
         return out

@@ -83,7 +83,8 @@ class AffineSystem:
     inputs : sequence of str or sympy.Symbol, optional
         Names of the inputs (default ``u`` for one input, ``u1 ... um`` otherwise).
     params : mapping, optional
-        Numeric values of parameters (by name or symbol).  Parameters stay
+        Numeric values of parameters (by name or symbol); ``None`` declares a
+        parameter without a value (strings may then use its name).  Parameters stay
         symbolic in every expression until :meth:`subs` is called; numeric
         functions use these values.
     name : str, optional
@@ -97,7 +98,7 @@ class AffineSystem:
     >>> sys.n, sys.m, sys.p
     (2, 1, 1)
     >>> sys.subs().f.T
-    Matrix([[x2, -2.0*x1]])
+    Matrix([[x2, -2*x1]])
     """
 
     states: tuple[sp.Symbol, ...]
@@ -176,13 +177,13 @@ class AffineSystem:
 
         Examples
         --------
-        >>> s = AffineSystem.from_ode(["x1", "x2"], ["u"], ["x2", "-x1**3 + u/m"], "x1")
+        >>> s = AffineSystem.from_ode(["x1", "x2"], ["u"], ["x2", "-x1**3 + u/m"], "x1", params={"m": None})
         >>> s.g.T
         Matrix([[0, 1/m]])
         >>> AffineSystem.from_ode(["x"], ["u"], ["-x + u**2"], "x")
         Traceback (most recent call last):
         ...
-        fblin.exceptions.NotInputAffineError: dxdt[0] = -x + u**2: input u enters non-affinely (d/du of its coefficient is 2, not 0); an input-affine model needs dx/dt = f(x) + g(x)*u
+        fblin.exceptions.NotInputAffineError: dxdt[0] = u**2 - x: input u enters non-affinely (d/du of its coefficient is 2, not 0); an input-affine model needs dx/dt = f(x) + g(x)*u
         """
         xs = as_symbols(states, where="states")
         us = as_symbols(inputs, where="inputs")
@@ -350,6 +351,8 @@ def _param_values(params, fm, gm, hm, xs) -> dict[sp.Symbol, float]:
     state_names = {s.name for s in xs}
     out: dict[sp.Symbol, float] = {}
     for key, val in params.items():
+        if val is None:
+            continue
         name = key.name if isinstance(key, sp.Symbol) else str(key)
         if name in state_names:
             raise DimensionError(f"params: {name!r} is a state, not a parameter")
