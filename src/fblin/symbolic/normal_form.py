@@ -1,0 +1,200 @@
+r"""The Byrnes–Isidori normal form.
+
+For output coordinates :math:`\xi_i = (h_i, L_f h_i, \dots, L_f^{r_i-1}h_i)` and
+complementary coordinates :math:`\eta` with :math:`L_g\eta = 0`, the map
+:math:`z = \Phi(x) = (\xi, \eta)` is a local diffeomorphism wherever its
+Jacobian is invertible, and the system reads (Isidori 1995, §4.1, §5.1)
+
+.. math::
+
+   \dot\xi_{i,k} = \xi_{i,k+1}\ (k < r_i),\qquad
+   \dot\xi_{i,r_i} = b_i(x) + D_i(x)u,\qquad
+   \dot\eta = q(\xi, \eta),
+
+with :math:`b_i = L_f^{r_i}h_i` (:math:`\alpha` for SISO) and the decoupling row
+:math:`D_i = L_gL_f^{r_i-1}h_i` (:math:`\beta` for SISO).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from ..systems.affine import AffineSystem
+from .coordinates import complementary_coordinates, invert_map, rewrite
+from .function import SymbolicFunction
+from .lie import jacobian, lie_derivatives
+from .relative_degree import decoupling_matrix, output_chain, singular_factors, vector_relative_degree
+
+__all__ = ["NormalForm", "normal_form"]
+
+
+@dataclass(frozen=True, eq=False)
+class NormalForm:
+    r"""Normal form of an input-affine system (see the module docstring).
+
+    Attributes
+    ----------
+    system : AffineSystem
+    relative_degree : tuple of int
+        :math:`(r_1, \dots, r_p)`.
+    xi, eta : tuple of sympy.Expr
+        The coordinates as functions of x (``eta`` is None when not found).
+    eta_method : str
+        How :math:`\eta` was found, or why not.
+    z : tuple of sympy.Symbol
+        Names of the new coordinates: ``xi1 ... xir`` (``xi1_1 ...`` for MIMO), ``eta1 ...``.
+    phi : SymbolicFunction or None
+        :math:`\Phi(x)` (None when :math:`\eta` was not found).
+    jacobian : SymbolicFunction or None
+    singular_set : list of sympy.Expr
+        Factors of :math:`\det\partial\Phi/\partial x` that may vanish.
+    inverse : SymbolicFunction or None
+        :math:`x = \Phi^{-1}(z)` as a function of ``z``, where SymPy finds it.
+    alpha, beta : SymbolicFunction
+        :math:`b(x)` and :math:`D(x)` (scalars for SISO).
+    alpha_z, beta_z : sympy.Expr or None
+        The same in z-coordinates, where they could be rewritten.
+    internal : sympy.ImmutableMatrix or None
+        :math:`q(\xi, \eta)`, the internal dynamics :math:`\dot\eta = q`.
+    dynamics : sympy.ImmutableMatrix or None
+        The whole right-hand side :math:`\dot z` in z and the inputs.
+    """
+
+    system: AffineSystem
+    relative_degree: tuple[int, ...]
+    xi: tuple[sp.Expr, ...]
+    eta: tuple[sp.Expr, ...] | None
+    eta_method: str
+    z: tuple[sp.Symbol, ...]
+    phi: SymbolicFunction | None
+    jacobian: SymbolicFunction | None
+    singular_set: list[sp.Expr]
+    inverse: SymbolicFunction | None
+    alpha: SymbolicFunction
+    beta: SymbolicFunction
+    alpha_z: sp.Expr | None
+    beta_z: sp.Expr | None
+    internal: sp.ImmutableMatrix | None
+    dynamics: sp.ImmutableMatrix | None
+
+    @property
+    def coordinates(self) -> tuple[sp.Expr, ...]:
+        """:math:`(\\xi, \\eta)` as functions of x (only ``xi`` if ``eta`` is missing)."""
+        return self.xi + (self.eta or ())
+
+    @property
+    def xi_symbols(self) -> tuple[sp.Symbol, ...]:
+        return self.z[: len(self.xi)]
+
+    @property
+    def eta_symbols(self) -> tuple[sp.Symbol, ...]:
+        return self.z[len(self.xi):]
+
+    def __str__(self) -> str:
+        lines = [f"normal form, relative degree {self.relative_degree}"]
+        for s, e in zip(self.z, self.coordinates):
+            lines.append(f"  {s} = {e}")
+        if self.dynamics is not None:
+            for s, e in zip(self.z, self.dynamics):
+                lines.append(f"  d{s}/dt = {e}")
+        else:
+            lines.append(f"  eta: {self.eta_method}")
+        return "\n".join(lines)
+
+    def _repr_latex_(self) -> str:
+        rows = [rf"{sp.latex(s)} &= {sp.latex(e)}" for s, e in zip(self.z, self.coordinates)]
+        if self.dynamics is not None:
+            rows += [rf"\dot{{{sp.latex(s)}}} &= {sp.latex(e)}" for s, e in zip(self.z, self.dynamics)]
+        return r"$\begin{aligned}" + r"\\ ".join(rows) + r"\end{aligned}$"
+
+
+def _z_symbols(r: tuple[int, ...], n_eta: int) -> tuple[sp.Symbol, ...]:
+    if len(r) == 1:
+        xs = [sp.Symbol(f"xi{k + 1}", real=True) for k in range(r[0])]
+    else:
+        xs = [sp.Symbol(f"xi{i + 1}_{k + 1}", real=True) for i, ri in enumerate(r) for k in range(ri)]
+    return tuple(xs + [sp.Symbol(f"eta{k + 1}", real=True) for k in range(n_eta)])
+
+
+def normal_form(system: AffineSystem) -> NormalForm:
+    r"""Compute the normal form of ``system`` (SISO or MIMO with m = p).
+
+    Raises
+    ------
+    RelativeDegreeError
+        If an output is not affected by the inputs.
+    SingularDecouplingError
+        If the decoupling matrix is singular everywhere.
+
+    Examples
+    --------
+    Elobaid's prelude system (r = n = 2):
+
+    >>> from fblin import AffineSystem
+    >>> f = ["-(x2 - sin(x1))/(sin(x1) - 2)",
+    ...      "-2*x1 - x2 - cos(x1)*(x2 - sin(x1))/(sin(x1) - 2) - cos(x1) + sin(x1)"
+    ...      " + (2*x1 + cos(x1))*(x2 - sin(x1))"]
+    >>> nf = normal_form(AffineSystem(["x1", "x2"], f, ["0", "1"], "2*x1 + cos(x1)"))
+    >>> nf.xi
+    (2*x1 + cos(x1), x2 - sin(x1))
+    >>> nf.alpha_z
+    xi1*xi2 - xi1 - xi2
+    """
+    r = vector_relative_degree(system)
+    states = system.states
+    chains = [output_chain(system, i) for i in range(system.p)]
+    xi = tuple(e for c in chains for e in c.lie[: c.r])
+    D, b = decoupling_matrix(system)
+    eta, method = complementary_coordinates(xi, system.g, states)
+    z = _z_symbols(r, system.n - len(xi))
+    params = system.params
+    siso = system.is_siso
+    alpha = SymbolicFunction(b[0] if siso else b, states, params=params, label="alpha")
+    beta = SymbolicFunction(D[0, 0] if siso else D, states, params=params, label="beta")
+    if eta is None:
+        return NormalForm(system, r, xi, None, method, z[: len(xi)], None, None, [], None, alpha, beta,
+                          None, None, None, None)
+    coords = sp.ImmutableMatrix([*xi, *eta])
+    jac = sp.ImmutableMatrix(jacobian(coords, states))
+    det = jac.det(method="berkowitz")
+    sing = singular_factors(det)
+    solved, rules = invert_map(list(coords), states, z)
+    inverse = None
+    if set(solved) == set(states) and not any(v.free_symbols & set(states) for v in solved.values()):
+        inverse = SymbolicFunction(sp.ImmutableMatrix([solved[s] for s in states]), z, params=params,
+                                   label="Phi_inv")
+
+    def in_z(e: sp.Expr) -> sp.Expr | None:
+        return rewrite(e, states, solved, rules)
+
+    alpha_z = in_z(b[0]) if siso else _matrix_in_z(b, in_z)
+    beta_z = in_z(D[0, 0]) if siso else _matrix_in_z(D, in_z)
+    q_rows = [in_z(lie_derivatives(e, system.f, states, 1)[1]) for e in eta]
+    internal = None if any(qr is None for qr in q_rows) else sp.ImmutableMatrix(q_rows)
+    dynamics = None
+    u = sp.Matrix(system.inputs)
+    if internal is not None and alpha_z is not None and beta_z is not None:
+        rows: list[sp.Expr] = []
+        offset = 0
+        bz = sp.Matrix([alpha_z]) if siso else alpha_z
+        Dz = sp.Matrix([[beta_z]]) if siso else beta_z
+        for i, ri in enumerate(r):
+            rows.extend(z[offset + k + 1] for k in range(ri - 1))
+            rows.append(bz[i] + (Dz.row(i) * u)[0])
+            offset += ri
+        dynamics = sp.ImmutableMatrix([*rows, *internal])
+    return NormalForm(
+        system, r, xi, tuple(eta), method, z,
+        SymbolicFunction(coords, states, params=params, label="Phi"),
+        SymbolicFunction(jac, states, params=params, label="dPhi/dx"),
+        sing, inverse, alpha, beta, alpha_z, beta_z, internal, dynamics,
+    )
+
+
+def _matrix_in_z(mat: sp.MatrixBase, in_z) -> sp.ImmutableMatrix | None:
+    vals = [in_z(e) for e in mat]
+    if any(v is None for v in vals):
+        return None
+    return sp.ImmutableMatrix(mat.shape[0], mat.shape[1], vals)

@@ -1,0 +1,333 @@
+r"""Relative degree, vector relative degree and the decoupling matrix.
+
+Definition (Isidori 1995, §4.1 and §5.1): the output :math:`y_i = h_i(x)` has
+relative degree :math:`r_i` at :math:`x_0` if
+:math:`L_{g_j} L_f^k h_i(x) = 0` for all :math:`j`, all :math:`k < r_i - 1` and
+all :math:`x` in a neighbourhood of :math:`x_0`, and the row
+:math:`L_g L_f^{r_i-1} h_i(x_0) \ne 0`.  For a square MIMO system the
+decoupling matrix :math:`D_{ij}(x) = L_{g_j}L_f^{r_i-1}h_i(x)` must be
+invertible at :math:`x_0` (vector relative degree).
+
+*Generic* means over the whole domain: the smallest :math:`k` for which
+:math:`L_g L_f^k h` does not vanish identically.  *At a point* adds the check
+that this coefficient is non-zero at :math:`x_0`; if it vanishes there (but
+not identically) the relative degree is not defined at :math:`x_0`, and
+:class:`~fblin.exceptions.RelativeDegreeError` names the point and, where
+SymPy can solve it, the set on which the coefficient vanishes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import sympy as sp
+
+from ..exceptions import DimensionError, RelativeDegreeError, SingularDecouplingError
+from ..systems.affine import AffineSystem
+from .generic import exact_point, is_identically_zero, is_zero_at
+from .lie import lie_derivatives
+
+__all__ = [
+    "OutputChain",
+    "output_chain",
+    "relative_degree",
+    "vector_relative_degree",
+    "decoupling_matrix",
+    "singular_set",
+    "as_point",
+]
+
+
+@dataclass(frozen=True)
+class OutputChain:
+    r"""The Lie derivatives of one output up to its relative degree.
+
+    Attributes
+    ----------
+    index : int
+        Which output.
+    r : int or None
+        Generic relative degree (None: the input never reaches the output).
+    lie : tuple of sympy.Expr
+        :math:`L_f^k h_i` for :math:`k = 0, \dots, r` (up to :math:`n-1` if ``r`` is None).
+    lgl : tuple of sympy.ImmutableMatrix
+        Rows :math:`L_g L_f^k h_i` (1 x m) for :math:`k = 0, \dots, r-1`.
+    """
+
+    index: int
+    r: int | None
+    lie: tuple[sp.Expr, ...]
+    lgl: tuple[sp.ImmutableMatrix, ...]
+
+    @property
+    def alpha(self) -> sp.Expr:
+        r""":math:`L_f^r h_i`."""
+        return self.lie[self.r] if self.r is not None else sp.nan
+
+    @property
+    def beta(self) -> sp.ImmutableMatrix:
+        r"""The row :math:`L_g L_f^{r-1} h_i`."""
+        return self.lgl[-1]
+
+
+def _simplify_light(expr: sp.Expr) -> sp.Expr:
+    """Cheap normalisation that keeps expressions readable."""
+    if expr.is_number:
+        return sp.nsimplify(expr) if expr.is_Float and float(expr).is_integer() else expr
+    if sp.count_ops(expr) > 400:
+        return expr
+    try:
+        out = sp.cancel(expr)
+    except (sp.PolynomialError, NotImplementedError):
+        out = expr
+    if sp.count_ops(out) > sp.count_ops(expr):
+        out = expr
+    return out
+
+
+@lru_cache(maxsize=128)
+def _chain_cached(system: AffineSystem, index: int) -> OutputChain:
+    n, states = system.n, system.states
+    h = system.h[index]
+    lie = [h]
+    lgl: list[sp.ImmutableMatrix] = []
+    for k in range(n):
+        row = sp.ImmutableMatrix(
+            [[_simplify_light(lie_derivatives(lie[k], system.g[:, j], states, 1)[1]) for j in range(system.m)]]
+        )
+        lgl.append(row)
+        lie.append(_simplify_light(lie_derivatives(lie[k], system.f, states, 1)[1]))
+        if not all(is_identically_zero(e) for e in row):
+            return OutputChain(index, k + 1, tuple(lie), tuple(lgl))
+    return OutputChain(index, None, tuple(lie[:n]), tuple(lgl))
+
+
+def output_chain(system: AffineSystem, index: int = 0) -> OutputChain:
+    """The Lie-derivative chain of output ``index`` (cached per system)."""
+    if not isinstance(system, AffineSystem):
+        raise DimensionError(f"system: expected an AffineSystem, got {type(system).__name__}")
+    if not 0 <= index < system.p:
+        raise DimensionError(f"index: output {index} does not exist; the system has {system.p} output(s)")
+    return _chain_cached(system, index)
+
+
+def as_point(system: AffineSystem, at: Any, *, where: str = "at") -> dict[sp.Symbol, sp.Expr]:
+    """A point given as a sequence of n values or a mapping by state name, as exact numbers."""
+    if isinstance(at, Mapping):
+        names = {s.name: s for s in system.states}
+        unknown = [str(k) for k in at if (k.name if isinstance(k, sp.Symbol) else str(k)) not in names]
+        if unknown:
+            raise DimensionError(f"{where}: unknown state(s) {unknown}; states are {list(names)}")
+        values = {names[k.name if isinstance(k, sp.Symbol) else str(k)]: v for k, v in at.items()}
+        missing = [s.name for s in system.states if s not in values]
+        if missing:
+            raise DimensionError(f"{where}: no value for state(s) {missing}")
+        seq = [values[s] for s in system.states]
+    else:
+        try:
+            seq = [float(v) for v in at]
+        except (TypeError, ValueError):
+            raise DimensionError(f"{where}: expected {system.n} numbers or a mapping state -> value, got {at!r}") from None
+        if len(seq) != system.n:
+            raise DimensionError(f"{where}: expected {system.n} values (one per state), got {len(seq)}")
+    try:
+        point = exact_point(system.states, [float(v) for v in seq])
+    except (TypeError, ValueError):
+        raise DimensionError(f"{where}: state values must be numbers, got {seq!r}") from None
+    for s, v in point.items():
+        if v is sp.nan:
+            raise DimensionError(f"{where}: value of {s.name} is not finite")
+    return point
+
+
+def _format_point(point: Mapping[sp.Symbol, sp.Expr]) -> str:
+    return "(" + ", ".join(f"{s.name}={float(v):g}" for s, v in point.items()) + ")"
+
+
+def _param_point(system: AffineSystem) -> dict[sp.Symbol, sp.Expr]:
+    return {s: sp.Rational(repr(float(v))) for s, v in system.params.items()}
+
+
+def _not_affected(system: AffineSystem, index: int) -> RelativeDegreeError:
+    out = f"y{index + 1}" if system.p > 1 else "y"
+    return RelativeDegreeError(
+        f"the output {out} = {system.h[index]} is not affected by the input: L_g L_f^k h vanishes "
+        f"identically for every k < n = {system.n}, so the relative degree is not defined"
+    )
+
+
+def relative_degree(system: AffineSystem, *, at: Any = None) -> int:
+    r"""Relative degree of a single-input single-output system.
+
+    Parameters
+    ----------
+    system : AffineSystem
+        One input, one output.
+    at : sequence or mapping, optional
+        A point :math:`x_0`; without it the generic relative degree is returned.
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    RelativeDegreeError
+        If the input does not affect the output, or :math:`L_gL_f^{r-1}h`
+        vanishes at ``at`` (the message names the point and the vanishing set).
+    DimensionError
+        For a MIMO system (use :func:`vector_relative_degree`).
+
+    Examples
+    --------
+    >>> from fblin import AffineSystem
+    >>> s = AffineSystem(["x1", "x2"], ["x2", "-x1"], ["0", "x1 + 1"], "x1")
+    >>> relative_degree(s)
+    2
+    >>> relative_degree(s, at=[-1.0, 0.0])
+    Traceback (most recent call last):
+    ...
+    fblin.exceptions.RelativeDegreeError: relative degree not defined at x0 = (x1=-1, x2=0): L_g L_f^1 h = x1 + 1 vanishes there but not identically; it vanishes on {x1 = -1}
+    """
+    if not isinstance(system, AffineSystem) or not system.is_siso:
+        raise DimensionError(
+            "relative_degree: expected a single-input single-output AffineSystem; "
+            "use vector_relative_degree for several inputs or outputs"
+        )
+    return vector_relative_degree(system, at=at)[0]
+
+
+def vector_relative_degree(system: AffineSystem, *, at: Any = None) -> tuple[int, ...]:
+    r"""Vector relative degree :math:`(r_1, \dots, r_p)`.
+
+    For a square system (m = p) with ``at`` given, the decoupling matrix must
+    be invertible at the point; generically it must not be singular everywhere.
+
+    Raises
+    ------
+    RelativeDegreeError
+        An output is not affected by the inputs, or a row vanishes at ``at``.
+    SingularDecouplingError
+        The decoupling matrix is singular (identically, or at ``at``).
+    """
+    chains = [output_chain(system, i) for i in range(system.p)]
+    for c in chains:
+        if c.r is None:
+            raise _not_affected(system, c.index)
+    point = None if at is None else as_point(system, at)
+    if point is not None:
+        full = {**_param_point(system), **point}
+        for c in chains:
+            if all(is_zero_at(e, full) for e in c.beta):
+                label = f"L_g L_f^{c.r - 1} h" + (f"{c.index + 1}" if system.p > 1 else "")
+                expr = c.beta[0] if system.m == 1 else list(c.beta)
+                raise RelativeDegreeError(
+                    f"relative degree not defined at x0 = {_format_point(point)}: {label} = {expr} "
+                    f"vanishes there but not identically; it vanishes on {vanishing_set(c.beta, system.states)}"
+                )
+    if system.m == system.p and system.m > 1:
+        det = sp.Matrix([list(c.beta) for c in chains]).det(method="berkowitz")
+        if is_identically_zero(det):
+            raise SingularDecouplingError(
+                f"the decoupling matrix of the vector relative degree {tuple(c.r for c in chains)} is singular "
+                "for every x; the system cannot be input-output decoupled by static feedback"
+            )
+        if point is not None and is_zero_at(det, {**_param_point(system), **point}):
+            raise SingularDecouplingError(
+                f"the decoupling matrix is singular at x0 = {_format_point(point)} (det D = {sp.factor(det)} = 0); "
+                f"it is singular on {vanishing_set(sp.Matrix([det]), system.states)}"
+            )
+    return tuple(c.r for c in chains)
+
+
+def decoupling_matrix(system: AffineSystem) -> tuple[sp.ImmutableMatrix, sp.ImmutableMatrix]:
+    r"""The decoupling matrix :math:`D(x)` and the vector :math:`b(x) = (L_f^{r_i} h_i)`.
+
+    :math:`y^{(r)} = b(x) + D(x) u`.  For SISO systems :math:`D = \beta` and
+    :math:`b = \alpha` (1 x 1).
+
+    Raises
+    ------
+    RelativeDegreeError
+        If some output is not affected by the inputs.
+    """
+    chains = [output_chain(system, i) for i in range(system.p)]
+    for c in chains:
+        if c.r is None:
+            raise _not_affected(system, c.index)
+    D = sp.ImmutableMatrix([list(c.beta) for c in chains])
+    b = sp.ImmutableMatrix([c.alpha for c in chains])
+    return D, b
+
+
+def _nonvanishing(factor: sp.Expr) -> bool:
+    """True when SymPy can show a factor never vanishes for real arguments."""
+    if factor.is_number:
+        return factor != 0
+    return bool(factor.is_positive or factor.is_negative)
+
+
+def singular_factors(expr: sp.Expr) -> list[sp.Expr]:
+    """Non-constant factors of the numerator of ``expr`` that may vanish."""
+    expr = sp.sympify(expr)
+    if expr.is_number:
+        return [] if expr != 0 else [sp.Integer(0)]
+    num, _ = sp.fraction(sp.together(expr))
+    try:
+        _, factors = sp.factor_list(num)
+        cands = [f for f, _ in factors]
+    except (sp.PolynomialError, NotImplementedError, ValueError):
+        cands = [num]
+    return [f for f in cands if not _nonvanishing(f)]
+
+
+def singular_set(system: AffineSystem) -> list[sp.Expr]:
+    r"""Expressions whose common zeros are where the relative degree fails.
+
+    SISO: the (factored) numerator of :math:`L_gL_f^{r-1}h`; square MIMO: of
+    :math:`\det D(x)`; other MIMO: the entries of each row.  Factors that SymPy
+    proves never vanish for real arguments are left out.  Empty when the
+    relative degree is defined everywhere.
+    """
+    D, _ = decoupling_matrix(system)
+    if D.shape[0] == D.shape[1]:
+        det = D[0, 0] if D.shape == (1, 1) else sp.Matrix(D).det(method="berkowitz")
+        fac = singular_factors(det)
+        return [sp.Mul(*fac)] if fac else []
+    out = []
+    for i in range(D.shape[0]):
+        out.extend(sp.Mul(*singular_factors(e)) for e in D.row(i) if singular_factors(e))
+    return out
+
+
+def vanishing_set(row: Sequence[sp.Expr] | sp.MatrixBase, states: Sequence[sp.Symbol]) -> str:
+    """A readable description of where all entries of ``row`` vanish."""
+    parts = []
+    for e in row:
+        fac = singular_factors(e)
+        if not fac:
+            return "the empty set"
+        parts.append(" or ".join(_describe_zero(f, states) for f in fac))
+    return "{" + " and ".join(f"({p})" if " or " in p and len(parts) > 1 else p for p in parts) + "}"
+
+
+def _describe_zero(factor: sp.Expr, states: Sequence[sp.Symbol]) -> str:
+    if sp.count_ops(factor) <= 60:
+        for s in states:
+            if factor.has(s) and factor.is_polynomial(s) and sp.degree(factor, s) == 1:
+                sol = sp.solve(factor, s)
+                if len(sol) == 1:
+                    return f"{s.name} = {sol[0]}"
+        for s in states if factor.is_polynomial(*states) else ():
+            if factor.has(s):
+                try:
+                    sol = sp.solve(factor, s)
+                except NotImplementedError:
+                    break
+                if sol:
+                    return " or ".join(f"{s.name} = {v}" for v in sol)
+                break
+    return f"{factor} = 0"
