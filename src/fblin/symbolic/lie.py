@@ -14,6 +14,15 @@ Conventions (Isidori, *Nonlinear Control Systems*, 3rd ed., §1.2):
 
 All functions take SymPy objects and return SymPy objects; vector fields are
 column matrices, covector fields are row matrices.
+
+Speed: when :math:`\varphi` and :math:`f` are polynomials in the states (with
+coefficients that may contain parameters, ``1/m``, numbers, ...),
+:func:`lie_derivative` and :func:`lie_derivatives` compute on sparse
+polynomials (:mod:`fblin.symbolic._fastlie`) and return *expanded* sums, which
+for iterated derivatives are both much faster and much smaller than the plain
+product-rule trees; results are cached.  Anything else (``sin``, ``Piecewise``,
+negative powers of a state, ...) is differentiated by plain ``sympy.diff``,
+with the result left as SymPy builds it.
 """
 
 from __future__ import annotations
@@ -23,6 +32,7 @@ from collections.abc import Sequence
 import sympy as sp
 
 from ..exceptions import DimensionError
+from ._fastlie import poly_lie_derivatives
 
 __all__ = [
     "lie_derivative",
@@ -50,7 +60,17 @@ def jacobian(v: sp.MatrixBase | Sequence[sp.Expr], states: Sequence[sp.Symbol]) 
 
 
 def _lie_scalar(phi: sp.Expr, f: sp.Matrix, states: Sequence[sp.Symbol]) -> sp.Expr:
-    return sp.Add(*[sp.diff(phi, x) * fx for x, fx in zip(states, f) if fx != 0 and phi.has(x)])
+    r"""Plain :math:`\sum_i \partial\varphi/\partial x_i\, f_i` by ``sympy.diff``."""
+    free = phi.free_symbols
+    return sp.Add(*[sp.diff(phi, x) * fx for x, fx in zip(states, f) if fx != 0 and (x in free or not x.is_Symbol)])
+
+
+def _plain_lie_derivatives(phi: sp.Expr, f: sp.Matrix, states: Sequence[sp.Symbol], order: int) -> list[sp.Expr]:
+    """``[phi, L_f phi, ..., L_f^order phi]`` by plain ``sympy.diff`` (the fallback)."""
+    out = [phi]
+    for _ in range(order):
+        out.append(_lie_scalar(out[-1], f, states))
+    return out
 
 
 def lie_derivative(phi: sp.Expr, f: sp.MatrixBase | Sequence[sp.Expr], states: Sequence[sp.Symbol],
@@ -81,14 +101,47 @@ def lie_derivative(phi: sp.Expr, f: sp.MatrixBase | Sequence[sp.Expr], states: S
 
 def lie_derivatives(phi: sp.Expr, f: sp.MatrixBase | Sequence[sp.Expr], states: Sequence[sp.Symbol],
                     order: int) -> list[sp.Expr]:
-    r"""The list :math:`[\varphi, L_f\varphi, \dots, L_f^k\varphi]` (length ``order + 1``)."""
-    if not isinstance(order, int) or order < 0:
+    r"""The list :math:`[\varphi, L_f\varphi, \dots, L_f^k\varphi]` (length ``order + 1``).
+
+    Parameters
+    ----------
+    phi : sympy.Expr
+        Scalar field :math:`\varphi(x)`.
+    f : column matrix or sequence
+        Vector field :math:`f(x)`.
+    states : sequence of sympy.Symbol
+    order : int
+        :math:`k \ge 0`.
+
+    Returns
+    -------
+    list of sympy.Expr
+        :math:`L_f^j\varphi` for :math:`j = 0, \dots, k`; expanded when
+        :math:`\varphi` and :math:`f` are polynomial in the states (see the
+        module notes), as built by ``sympy.diff`` otherwise.
+
+    Raises
+    ------
+    DimensionError
+        If ``order`` is not a non-negative integer or ``f`` has the wrong length.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> x1, x2, k = sp.symbols("x1 x2 k")
+    >>> lie_derivatives(x1, [x2, -k*x1 - x1**3], [x1, x2], 3)
+    [x1, x2, -k*x1 - x1**3, -k*x2 - 3*x1**2*x2]
+    >>> lie_derivatives(sp.sin(x1), [x2, -x1], [x1, x2], 2)
+    [sin(x1), x2*cos(x1), -x1*cos(x1) - x2**2*sin(x1)]
+    """
+    if isinstance(order, bool) or not isinstance(order, int) or order < 0:
         raise DimensionError(f"order: expected a non-negative integer, got {order!r}")
     fv = _col(f, len(states), "f")
-    out = [sp.sympify(phi)]
-    for _ in range(order):
-        out.append(_lie_scalar(out[-1], fv, states))
-    return out
+    phi = sp.sympify(phi)
+    fast = poly_lie_derivatives(phi, list(fv), states, order)
+    if fast is not None:
+        return fast
+    return _plain_lie_derivatives(phi, fv, states, order)
 
 
 def lie_bracket(f: sp.MatrixBase | Sequence[sp.Expr], g: sp.MatrixBase | Sequence[sp.Expr],
