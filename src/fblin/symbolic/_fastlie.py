@@ -47,6 +47,7 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from collections.abc import Sequence
+from functools import cmp_to_key
 from typing import Any
 
 import sympy as sp
@@ -60,6 +61,7 @@ __all__ = ["NotPolynomial", "poly_lie_derivatives", "clear_caches"]
 _EXPANSION_RATIO = 20
 _EXPANSION_SLACK = 200
 _CACHE_SIZE = 256
+_CANONICAL = cmp_to_key(sp.Basic.compare)   # the order Mul.flatten sorts its factors in
 
 
 class NotPolynomial(Exception):
@@ -149,7 +151,8 @@ class _Context:
         self.ring = PolyRing([*states, *(_atom_symbol(a) for a in atoms)], QQ)
         self.gen_of: dict[sp.Expr, PolyElement] = dict(zip((*states, *atoms), self.ring.gens))
         self.back = (*states, *atoms)   # what each generator stands for
-        self._pows: dict[tuple[int, int], sp.Expr] = {}
+        self._factors: dict[tuple[int, int], tuple[sp.Expr, sp.Symbol | None]] = {}
+        self._rank: dict[sp.Expr, int] = {}
 
     # ------------------------------------------------------------ Expr -> poly
     def to_poly(self, expr: sp.Expr, *, check_size: bool = True) -> PolyElement:
@@ -191,21 +194,41 @@ class _Context:
         return out
 
     # ------------------------------------------------------------ poly -> Expr
-    def _pow(self, i: int, e: int) -> sp.Expr:
-        key = (i, e)
-        out = self._pows.get(key)
-        if out is None:
-            out = self._pows[key] = self.back[i] ** e if e != 1 else self.back[i]
-        return out
+    def _refresh_factors(self, keys: set) -> None:
+        """Create the factors ``gen_i**k`` for ``keys`` and rank all factors canonically."""
+        for i, k in keys:
+            f = self.back[i] ** k if k != 1 else self.back[i]
+            base = f.base if f.is_Pow else f
+            simple = base.is_Symbol and (not f.is_Pow or f.exp.is_Integer)
+            self._factors[(i, k)] = (f, base if simple else None)
+        ordered = sorted({f for f, _ in self._factors.values()}, key=_CANONICAL)
+        self._rank = {f: j for j, f in enumerate(ordered)}
+
+    def _term(self, monom: tuple[int, ...], coeff: Any) -> sp.Expr:
+        """``coeff * prod gen_i**monom_i`` as SymPy's ``Mul`` would build it."""
+        factors = [self._factors[(i, k)] for i, k in enumerate(monom) if k]
+        c = QQ.to_sympy(coeff)
+        bases = [b for _, b in factors]
+        exprs = [f for f, _ in factors]
+        if None in bases or len(set(bases)) != len(bases):
+            return sp.Mul(c, *exprs)          # numbers, m * 1/m, ...: let SymPy flatten
+        # Distinct symbols to integer powers: Mul.flatten would only sort them
+        # (by Basic.compare) and put a coefficient other than 1 first.
+        exprs.sort(key=self._rank.__getitem__)
+        if c != 1:
+            exprs.insert(0, c)
+        if len(exprs) == 1:
+            return exprs[0]
+        if not exprs:
+            return c
+        return sp.Mul._from_args(exprs, True)
 
     def to_expr(self, poly: PolyElement) -> sp.Expr:
-        to_sympy = QQ.to_sympy
-        terms = []
-        for monom, coeff in poly.iterterms():
-            factors = [self._pow(i, e) for i, e in enumerate(monom) if e]
-            c = to_sympy(coeff)
-            terms.append(sp.Mul(c, *factors) if c != 1 else sp.Mul(*factors))
-        expr = sp.Add(*terms)
+        """The expanded SymPy expression of ``poly`` (atoms substituted back)."""
+        new = {(i, k) for monom in poly.itermonoms() for i, k in enumerate(monom) if k} - self._factors.keys()
+        if new:
+            self._refresh_factors(new)
+        expr = sp.Add(*[self._term(monom, coeff) for monom, coeff in poly.iterterms()])
         _POLY_CACHE.put((expr, self.states), (poly, self.atoms))
         return expr
 
