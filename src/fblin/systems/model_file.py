@@ -36,7 +36,7 @@ from typing import Any
 
 import sympy as sp
 
-from ..exceptions import DimensionError, ModelFileError, NotInputAffineError
+from ..exceptions import DimensionError, ModelFileError, NotInputAffineError, UnsafeExpressionError
 from .affine import AffineSystem
 from .expressions import ALLOWED_FUNCTIONS, parse_expression
 from .symbols import make_symbol
@@ -246,7 +246,27 @@ def _expr(item: Any, symbols: Mapping[str, sp.Symbol], label: str, where: _Where
     if not isinstance(item, str):
         raise where.error(label, "an expression (a string) or a number", _show(item),
                           'write the expression in quotes, e.g. "-k*x1 + u"')
-    return parse_expression(item, symbols, where=where.key(label))
+    try:
+        expr = parse_expression(item, symbols, where=where.key(label))
+    except UnsafeExpressionError as exc:
+        raise UnsafeExpressionError(f"{exc}; {_hint(str(exc))}") from None
+    except (ValueError, ArithmeticError, RecursionError, MemoryError) as exc:
+        raise where.error(label, "an expression of moderate size and depth", f"{type(exc).__name__}: {exc}",
+                          "simplify or shorten the expression") from None
+    if expr.has(sp.nan, sp.zoo, sp.oo, sp.I):
+        raise where.error(label, "a real expression with finite constants", f"{item!r} -> {expr}",
+                          "remove divisions by zero and square roots or logs of negative numbers")
+    return expr
+
+
+def _hint(message: str) -> str:
+    """How to fix an expression the parser rejected."""
+    if "unknown name" in message:
+        return "declare the name in [system] states or inputs, or in [parameters] (h, f and g may not use inputs)"
+    if "allowed:" in message:
+        return "use one of the allowed functions"
+    return ("expressions may use numbers, the declared names, + - * / **, pi, E and the functions "
+            f"{', '.join(sorted([*ALLOWED_FUNCTIONS, 'Piecewise']))}")
 
 
 def _vector(dyn: Mapping[str, Any], key: str, length: int | None, symbols, where: _Where) -> list[sp.Expr]:
@@ -330,10 +350,10 @@ def _build(doc: dict[str, Any], where: _Where) -> tuple[AffineSystem, dict[str, 
             f = _vector(dyn, "f", n, no_u, where)
             g = _input_matrix(dyn, n, len(inputs) or None, no_u, where)
             system = AffineSystem(xs, f, g, h, inputs=us or None, params=values, name=name)
-    except (NotInputAffineError, DimensionError) as exc:
-        raise ModelFileError(
-            f"{where.label}: [dynamics] {exc}; write the dynamics as dx/dt = f(x) + g(x)*u"
-        ) from exc
+    except NotInputAffineError as exc:
+        raise ModelFileError(f"{where.label}: [dynamics] {exc}") from exc
+    except DimensionError as exc:
+        raise ModelFileError(f"{where.label}: [dynamics] {exc}; check the shapes in [dynamics]") from exc
     return system, _point(doc, states, where)
 
 
