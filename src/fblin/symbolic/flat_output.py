@@ -42,11 +42,13 @@ __all__ = [
     "search_flat_output",
 ]
 
-#: Expressions with more operations than this are not passed to ``trigsimp``/``integrate``.
+#: Expressions with more operations than this are not passed to ``integrate`` without ``manual=True``.
 _MAX_OPS = 250
+#: Expressions with more operations than this are not passed to ``trigsimp`` (it is slow on large ones).
+_MAX_TRIG_OPS = 40
 
 
-def tidy(expr: sp.Expr, *, max_ops: int = _MAX_OPS) -> sp.Expr:
+def tidy(expr: sp.Expr, *, max_ops: int = _MAX_TRIG_OPS) -> sp.Expr:
     """A cheap, bounded simplification: ``cancel``, then ``trigsimp`` if small.
 
     The shorter of the candidates (by ``count_ops``) is returned, so the result

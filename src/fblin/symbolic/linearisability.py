@@ -38,6 +38,11 @@ from .function import SymbolicFunction
 from .generic import exact_point, generic_rank, is_identically_zero, rank_at
 from .lie import lie_bracket
 
+try:  # SymPy's switch for simplification inside matrix products (sympy.matrices.utilities, SymPy >= 1.6)
+    from sympy.matrices.utilities import dotprodsimp as _no_dotprodsimp
+except ImportError:  # pragma: no cover - older or reorganised SymPy: simplify as SymPy does by default
+    from contextlib import nullcontext as _no_dotprodsimp
+
 __all__ = ["controllability_matrix", "involutive", "exact_linearizability", "LinearizabilityResult"]
 
 
@@ -208,18 +213,29 @@ def involutive(fields: Sequence[Any] | sp.MatrixBase, states: Sequence[sp.Symbol
     return True
 
 
+def _det(M: sp.Matrix) -> sp.Expr:
+    """Division-free determinant (Berkowitz) without SymPy's intermediate ``dotprodsimp``.
+
+    The result goes through :func:`tidy` anyway; simplifying every partial
+    product as well costs seconds on trigonometric 4x4 matrices.
+    """
+    if M.shape == (0, 0):
+        return sp.Integer(1)
+    with _no_dotprodsimp(False):
+        return M.det(method="berkowitz")
+
+
 def _omega(R: sp.MatrixBase) -> sp.ImmutableMatrix:
     r""":math:`e_n^TR^{-1}` by cofactors: :math:`\omega_j = C_{jn}/\det R` (no symbolic inverse)."""
     n = R.shape[0]
     M = sp.Matrix(R)
-    det = tidy(M.det(method="berkowitz"))
+    det = tidy(_det(M))
     row = []
     for j in range(n):
         minor = M.copy()
         minor.row_del(j)
         minor.col_del(n - 1)
-        cof = (-1) ** (j + n - 1) * (minor.det(method="berkowitz") if n > 1 else sp.Integer(1))
-        row.append(tidy(cof / det))
+        row.append(tidy((-1) ** (j + n - 1) * _det(minor) / det))
     return sp.ImmutableMatrix([row])
 
 
