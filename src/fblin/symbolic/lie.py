@@ -105,13 +105,10 @@ def lie_derivatives(phi: sp.Expr, f: sp.MatrixBase | Sequence[sp.Expr], states: 
 
     Parameters
     ----------
-    phi : sympy.Expr
-        Scalar field :math:`\varphi(x)`.
-    f : column matrix or sequence
-        Vector field :math:`f(x)`.
-    states : sequence of sympy.Symbol
+    phi, f, states
+        As in :func:`lie_derivative`.
     order : int
-        :math:`k \ge 0`.
+        :math:`k \ge 0` (no default here).
 
     Returns
     -------
