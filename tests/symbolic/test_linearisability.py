@@ -272,3 +272,20 @@ def test_point_of_wrong_shape_is_rejected(at):
 def test_involutive_rejects_wrong_field_length():
     with pytest.raises(DimensionError, match=r"fields\[1\]"):
         involutive([[1, 0], [0, 1, 0]], [X1, X2])
+
+
+# --------------------------------------------------------------------------- bundled model files
+@pytest.mark.parametrize(("name", "generic", "at_point", "restricted"), [
+    ("elastic_arm", True, True, True),
+    ("gantry_crane", False, False, False),
+    ("not_linearizable", False, False, False),
+    ("singular_point", True, False, False),   # R = (g, ad g), det R = -(1 + x1)^2 vanishes at x0 = (-1, 0)
+])
+def test_bundled_models(name, generic, at_point, restricted):
+    """The verdicts stated in the comments of the bundled model files, generically and at their [analysis] point."""
+    from fblin.systems.model_file import load_model_file
+
+    mf = load_model_file(name)
+    res = exact_linearizability(mf.system, at=mf.point)
+    assert (res.rank == mf.system.n and res.involutive) is generic
+    assert res.exact_linearizable is at_point and res.restricted_linearizable is restricted
