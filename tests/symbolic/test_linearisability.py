@@ -289,3 +289,21 @@ def test_bundled_models(name, generic, at_point, restricted):
     res = exact_linearizability(mf.system, at=mf.point)
     assert (res.rank == mf.system.n and res.involutive) is generic
     assert res.exact_linearizable is at_point and res.restricted_linearizable is restricted
+
+
+def test_scalar_system_when_integration_fails():
+    """n = 1: ω = 1/g is closed; ∫dx/(2 + sin x) is beyond the bounded integration, λ = x via μ = 1/ω_1."""
+    x = X1
+    res = exact_linearizability(AffineSystem([x], [-x], [2 + sp.sin(x)], x))
+    assert res.exact_linearizable and res.restricted_linearizable and "span{}" in str(res)
+    assert res.flat_output_method in ("integration", "integrating factor")
+    assert _relative_degree_n(res.flat_output.expr, AffineSystem([x], [-x], [2 + sp.sin(x)], x))
+
+
+def test_point_may_fix_parameters():
+    """A mapping may also fix parameters: R = [[0, a], [a, 0]] has rank 0 at a = 0."""
+    a = sp.Symbol("a", real=True)
+    sys = AffineSystem([X1, X2], [X2, 0], [0, a], X1, params={"a": None})
+    res = exact_linearizability(sys, at={"x1": 0, "x2": 0, "a": 0})
+    assert (res.rank, res.rank_at, res.exact_linearizable) == (2, 0, False)
+    assert exact_linearizability(sys, at={X1: 0, X2: 0}).rank_at == 2

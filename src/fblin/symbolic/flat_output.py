@@ -40,6 +40,7 @@ __all__ = [
     "potential",
     "FlatOutputSearch",
     "search_flat_output",
+    "has_relative_degree_n",
 ]
 
 #: Expressions with more operations than this are not passed to ``integrate`` without ``manual=True``.
@@ -372,6 +373,7 @@ def search_flat_output(omega: sp.MatrixBase | Sequence[sp.Expr], f: sp.MatrixBas
     if not integrable:
         return FlatOutputSearch(None, None, None,
                                 "flat output not found: d(omega)^omega != 0, so no flat output exists (Theorem 3)")
+    note = "omega is closed but SymPy found no antiderivative of it; " if closed else ""
     tried = []
     for mu, description in _factor_candidates(w, states):
         tried.append(description)
@@ -381,9 +383,9 @@ def search_flat_output(omega: sp.MatrixBase | Sequence[sp.Expr], f: sp.MatrixBas
         lam = _potential(eta, states)
         if lam is not None and has_relative_degree_n(lam, f, g, states):
             return FlatOutputSearch(lam, "integrating factor", tidy(mu),
-                                    f"found with the integrating factor {description}: d(lambda) = mu*omega")
+                                    f"found ({note}with the integrating factor {description}): d(lambda) = mu*omega")
     return FlatOutputSearch(
         None, None, None,
-        "flat output not found: d(omega)^omega = 0, so one exists (Theorem 3), but none of the integrating "
+        f"flat output not found: {note}d(omega)^omega = 0, so one exists (Theorem 3), but none of the integrating "
         f"factors tried ({'; '.join(tried) or 'none applicable'}) gave a closed form with an elementary potential",
     )

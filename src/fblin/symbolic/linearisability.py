@@ -243,6 +243,14 @@ def _yes(flag: bool) -> str:
     return "yes" if flag else "no"
 
 
+def _span(n: int) -> str:
+    """The distribution of Theorem 1 in words, for n states."""
+    if n == 1:
+        return "span{}"
+    fields = ["g", "ad_{-f} g", "ad_{-f}^2 g"][: n - 1] if n <= 4 else ["g", "...", f"ad_{{-f}}^{n - 2} g"]
+    return "span{" + ", ".join(fields) + "}"
+
+
 @dataclass(frozen=True, eq=False)
 class LinearizabilityResult:
     r"""Outcome of :func:`exact_linearizability`.
@@ -296,7 +304,7 @@ class LinearizabilityResult:
         rank = f"{self.rank}" + ("" if self.rank_at is None else f" (at the point: {self.rank_at})")
         rows = [
             ("rank R(x)", f"{rank} of n = {n}"),
-            (f"span{{g, ..., ad_{{-f}}^{max(n - 2, 0)} g}} involutive (Theorem 1)", _yes(self.involutive)),
+            (f"{_span(n)} involutive (Theorem 1)", _yes(self.involutive)),
             ("omega = e_n^T R^-1", str(self.omega) if self.omega is not None else "does not exist"),
             ("d(omega)^omega = 0 (Theorem 3)", _yes(self.d_omega_wedge_omega_zero)),
             ("d(omega) = 0 (Theorem 2)", _yes(self.closed)),
@@ -398,7 +406,7 @@ def exact_linearizability(system: AffineSystem, *, at: Any = None) -> Linearizab
     else:
         parts.append(f"R(x) has rank {n} {where}.")
     if rank == n:
-        parts.append(f"span{{g, ..., ad_{{-f}}^{n - 2} g}} is {'' if invol else 'not '}involutive (Theorem 1) and "
+        parts.append(f"{_span(n)} is {'' if invol else 'not '}involutive (Theorem 1) and "
                      f"d(omega)^omega {'=' if wedge_zero else '!='} 0 (Theorem 3)"
                      + ("." if invol == wedge_zero else
                         " -- the two tests disagree, which indicates a numerical problem in the random-point tests."))
