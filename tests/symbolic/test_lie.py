@@ -110,6 +110,7 @@ def test_repeated_and_extended_calls_use_the_cache():
         (sp.sqrt(X[0]), [1, 0, 0]),
         ((X[0] + X[1] + X[2]) ** 40, [X[1], X[2], X[0]]),       # expansion would explode
         (X[0], [X[1], sp.Function("F")(X[0]), 0]),
+        (X[0] ** 2, [sp.Symbol("A", commutative=False) * X[1], 0, 0]),
     ],
 )
 def test_non_polynomial_falls_back_to_plain(phi, f):

@@ -123,6 +123,8 @@ def _collect_atoms(expr: sp.Basic, stateset: frozenset, atoms: set, seen: set) -
     if expr in seen:
         return 0
     seen.add(expr)
+    if not (isinstance(expr, sp.Expr) and expr.is_commutative):
+        raise NotPolynomial(expr)
     if expr.is_Rational:
         return 1
     if expr.is_Symbol:
@@ -135,7 +137,7 @@ def _collect_atoms(expr: sp.Basic, stateset: frozenset, atoms: set, seen: set) -
         base, exp = expr.args
         if exp.is_Integer and exp >= 0:
             return 1 + _collect_atoms(base, stateset, atoms, seen)
-    if isinstance(expr, sp.Expr) and expr.is_commutative and _is_state_free(expr, stateset):
+    if _is_state_free(expr, stateset):
         atoms.add(expr)
         return 1
     raise NotPolynomial(expr)
