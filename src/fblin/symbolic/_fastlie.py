@@ -5,14 +5,15 @@ Why this module exists
 Iterating :math:`L_f\varphi = \sum_i \partial_{x_i}\varphi\, f_i` with plain
 ``sympy.diff`` grows the expression tree exponentially: every product-rule step
 copies the unexpanded factors, nothing is collected.  For the mass chain of
-:func:`fblin.systems.examples.mass_chain` with ``N = 5``, :math:`L_f^{10} h`
-then has about 650 000 operations and takes about a minute.  When ``f`` and
-``phi`` are polynomials in the states, the same derivatives computed on sparse
-dict polynomials (:class:`sympy.polys.rings.PolyElement`, exact rational
-coefficients) take a fraction of a second, and the expanded result is an order
-of magnitude *smaller* than the unexpanded tree (about 47 000 operations for
-the example above), so expansion here is not needless: it is what collects
-the repeated terms.
+:func:`fblin.systems.examples.mass_chain` with ``N = 5`` and symbolic
+``m, k, kc``, :math:`L_f^{10} h` then has about 760 000 operations and takes
+about a minute.  When ``f`` and ``phi`` are polynomials in the states, the same
+derivatives computed on sparse dict polynomials
+(:class:`sympy.polys.rings.PolyElement`, exact rational coefficients) take a
+fraction of a second, and from ``N = 4`` on the expanded result is *smaller*
+than the unexpanded tree (67 000 operations at ``N = 5``, about a tenth; at
+``N = 2, 3`` it is slightly larger), so expansion here is not needless: it is
+what collects the repeated terms.
 
 Representation
 --------------
@@ -35,7 +36,10 @@ tree (e.g. ``(x1 + x2 + x3)**30``), where plain differentiation stays compact.
 Results are returned as expanded sums (``sympy.expand`` form).  A collected
 (Horner-like) form has about half the ``count_ops`` (19 900 against 46 800 for
 the N = 5 chain) but takes longer to build and is no longer canonical, so the
-flat, canonical sum is kept.
+flat, canonical sum is kept.  Building it term by term through
+``Mul(*factors)`` cost more than the differentiation itself; for terms that are
+a rational times distinct symbols to integer powers the factors are put in
+``Mul.flatten``'s canonical order directly (same ``==``, hash and ``srepr``).
 
 Caches (bounded, least recently used) map ``(expr, states)`` to the polynomial
 of an expression, and ``(phi, f, states)`` to the list of computed
