@@ -33,7 +33,8 @@ from .taylor_rules import tangent_step, value_step
 __all__ = ["propagate"]
 
 
-def propagate(tape: Tape, x: np.ndarray, seed: np.ndarray, K: int, KT: int) -> tuple[np.ndarray, np.ndarray]:
+def propagate(tape: Tape, x: np.ndarray, seed: np.ndarray, K: int, KT: int, *,
+              shadow: bool = False) -> tuple[np.ndarray, np.ndarray]:
     r"""Lie derivatives and their directional derivatives along the seeds, for a batch of states.
 
     Parameters
@@ -47,6 +48,9 @@ def propagate(tape: Tape, x: np.ndarray, seed: np.ndarray, K: int, KT: int) -> t
         Highest order of :math:`L_f^k h`.
     KT : int
         Highest order of the tangents, ``KT <= K``.
+    shadow : bool, default False
+        Propagate the magnitude shadow of the tangents instead (see
+        :func:`~fblin.ad.taylor_rules.tangent_step`); pass ``|seed|``.
 
     Returns
     -------
@@ -58,6 +62,7 @@ def propagate(tape: Tape, x: np.ndarray, seed: np.ndarray, K: int, KT: int) -> t
     n = tape.n_states
     B, NT = x.shape[0], seed.shape[2]
     V = np.zeros((tape.n_slots, K + 1, 1, B))
+    A = np.zeros_like(V) if shadow else V  # values seen by the tangent rules
     D = np.zeros((tape.n_slots, K + 1, NT, B))
     V[:n, 0, 0, :] = x.T
     D[:n, 0, :, :] = seed.transpose(1, 2, 0)
@@ -67,10 +72,12 @@ def propagate(tape: Tape, x: np.ndarray, seed: np.ndarray, K: int, KT: int) -> t
         for i, op in enumerate(tape.ops):
             if k < K or i in h_cone:
                 value_step(op, V, k)
+        if shadow:
+            A[:, k] = np.abs(V[:, k])
         if k <= KT:
             for i, op in enumerate(tape.ops):
                 if k < KT or i in h_cone:
-                    tangent_step(op, V, D, k)
+                    tangent_step(op, A, D, k, shadow)
         if k < K:
             for i, ref in enumerate(fout):
                 V[i, k + 1] = (ref.value if k == 0 else 0.0) if ref.is_const else V[ref.slot, k] / (k + 1)

@@ -94,15 +94,23 @@ def value_step(op: Op, V: np.ndarray, k: int) -> None:
         raise ValueError(f"unknown tape operation {kind!r}")
 
 
-def tangent_step(op: Op, V: np.ndarray, D: np.ndarray, k: int) -> None:
-    """Write coefficient ``k`` of the tangents of ``op`` into ``D`` (values up to ``k`` known)."""
+def tangent_step(op: Op, V: np.ndarray, D: np.ndarray, k: int, shadow: bool = False) -> None:
+    """Write coefficient ``k`` of the tangents of ``op`` into ``D`` (values up to ``k`` known).
+
+    With ``shadow=True``, ``V`` must hold absolute values and the rule is
+    evaluated with absolute coefficients and every subtraction turned into an
+    addition: the result bounds the magnitudes summed in the tangent, a scale
+    for its rounding error (running error analysis, Higham 2002, §3.3).
+    """
     kind, c = op.kind, op.out
+    s = 1.0 if shadow else -1.0
+    coef = tuple(abs(q) for q in op.coef) if shadow else op.coef
     ia = op.args[0]
     a, da = V[ia], D[ia]
     if kind == "axpby":
-        D[c, k] = op.coef[0] * da[k] + op.coef[1] * D[op.args[1], k]
+        D[c, k] = coef[0] * da[k] + coef[1] * D[op.args[1], k]
     elif kind == "affine":
-        D[c, k] = op.coef[0] * da[k]
+        D[c, k] = coef[0] * da[k]
     elif kind == "mul":
         ib = op.args[1]
         D[c, k] = _conv(da, V[ib], 0, k, k) + _conv(a, D[ib], 0, k, k)
@@ -111,18 +119,18 @@ def tangent_step(op: Op, V: np.ndarray, D: np.ndarray, k: int) -> None:
     elif kind in ("div", "rdiv"):
         b, db = V[op.args[-1]], D[op.args[-1]]
         top = da[k] if kind == "div" else 0.0
-        D[c, k] = (top - _conv(V[c], db, 0, k, k) - _conv(b, D[c], 1, k, k)) / b[0]
+        D[c, k] = (top + s * _conv(V[c], db, 0, k, k) + s * _conv(b, D[c], 1, k, k)) / b[0]
     elif kind == "exp":
         D[c, k] = _conv(V[c], da, 0, k, k)
     elif kind == "log":
-        D[c, k] = (da[k] - _conv(a, D[c], 1, k, k)) / a[0]
+        D[c, k] = (da[k] + s * _conv(a, D[c], 1, k, k)) / a[0]
     elif kind == "sqrt":
-        D[c, k] = (0.5 * da[k] - _conv(V[c], D[c], 1, k, k)) / V[c, 0]
+        D[c, k] = (0.5 * da[k] + s * _conv(V[c], D[c], 1, k, k)) / V[c, 0]
     elif kind == "powr":
-        D[c, k] = (op.coef[0] * _conv(V[c], da, 0, k, k) - _conv(a, D[c], 1, k, k)) / a[0]
+        D[c, k] = (coef[0] * _conv(V[c], da, 0, k, k) + s * _conv(a, D[c], 1, k, k)) / a[0]
     elif kind == "sincos":
         D[c, k] = _conv(V[c + 1], da, 0, k, k)
-        D[c + 1, k] = -_conv(V[c], da, 0, k, k)
+        D[c + 1, k] = -s * _conv(V[c], da, 0, k, k)
     elif kind == "tanh":
         D[c, k] = _conv(V[c + 1], da, 0, k, k)
     else:  # pragma: no cover
