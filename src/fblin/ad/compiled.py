@@ -212,9 +212,12 @@ def compile_expressions(
     >>> x1, x2, v = sp.symbols("x1 x2 v")
     >>> fn = compile_expressions([v + x2 + 500 * x1 + 1e8 * x1**3], [x1, x2], [(v,)])
     >>> fn([1e-3, 0.5], 2.0)
-    array([103.5])
+    array([3.1])
     >>> fn.scalar(1e-3, 0.5, 2.0)
-    103.5
+    3.1
+    >>> fn([[1e-3, 0.5], [0.0, 1.0]], 2.0)
+    array([[3.1],
+           [3. ]])
     """
     items = list(exprs) if isinstance(exprs, (sp.MatrixBase, list, tuple)) else [exprs]
     return CompiledExpressions(items, states, extra, params, use_cache=use_cache)

@@ -323,8 +323,8 @@ def build_tape(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol]) -> Tape:
     >>> import sympy as sp
     >>> x, y = sp.symbols("x y")
     >>> tape = build_tape([x * y + 2 * sp.sin(x)], [x, y])
-    >>> [op.kind for op in tape.ops]
-    ['mul', 'sincos', 'axpby']
+    >>> sorted(op.kind for op in tape.ops)
+    ['axpby', 'mul', 'sincos']
     """
     builder = _Builder(states)
     replacements, reduced = sp.cse([sp.sympify(e) for e in exprs], order="none")

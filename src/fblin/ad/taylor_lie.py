@@ -116,7 +116,7 @@ class TaylorLie:
     >>> tl.relative_degree([0.1, 0.2, 0.0, 0.0])
     (4,)
     >>> tl.lie_derivatives([0.1, 0.2, 0.0, 0.0], 2).round(6)
-    array([[ 0.2     ,  0.      , -0.1001  ]])
+    array([[ 0.2   ,  0.    , -0.1001]])
     """
 
     def __init__(

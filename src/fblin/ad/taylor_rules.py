@@ -130,7 +130,7 @@ def tangent_step(op: Op, V: np.ndarray, D: np.ndarray, k: int, shadow: bool = Fa
         D[c, k] = (coef[0] * _conv(V[c], da, 0, k, k) + s * _conv(a, D[c], 1, k, k)) / a[0]
     elif kind == "sincos":
         D[c, k] = _conv(V[c + 1], da, 0, k, k)
-        D[c + 1, k] = -s * _conv(V[c], da, 0, k, k)
+        D[c + 1, k] = s * _conv(V[c], da, 0, k, k)
     elif kind == "tanh":
         D[c, k] = _conv(V[c + 1], da, 0, k, k)
     else:  # pragma: no cover
