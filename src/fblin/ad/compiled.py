@@ -203,7 +203,7 @@ def compile_expressions(
     Notes
     -----
     Evaluation cost is that of the straight-line C code plus the ctypes call:
-    about 0.3 µs for ``scalar`` and a few µs for the NumPy entry (array
+    about 0.6 µs for ``scalar`` and about 2 µs for the NumPy entry (array
     conversion and shape checks dominate); see ``benchmarks/bench_duffing_feedback.py``.
 
     Examples
