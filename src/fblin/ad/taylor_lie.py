@@ -37,7 +37,9 @@ its own terms could leave: exact structural zeros are 0.0 anyway, identities
 such as :math:`\sin^2+\cos^2-1` leave :math:`\sim 10^{-16} S`.  The test is
 invariant to scaling of :math:`h`, :math:`g` and time; a genuine value that
 cancels to below ``1e-9`` of its terms is indistinguishable from zero in
-double precision.
+double precision.  Limitation: :math:`g` is evaluated, not propagated, so a
+cancellation inside :math:`g` itself (an entry that is an identity equal to
+zero) is not seen by the shadow; simplify such entries first.
 
 References
 ----------
