@@ -26,6 +26,8 @@ __all__ = ["is_identically_zero", "generic_rank", "rank_at", "is_zero_at", "rand
 _DIGITS = 60
 _SAMPLES = 3
 _REL_TOL = sp.Float(10) ** (-(_DIGITS // 2))
+#: Relative tolerance for expressions with floating-point coefficients (53-bit inputs).
+_FLOAT_REL_TOL = sp.Float(10) ** -12
 
 
 def random_points(symbols: Iterable[sp.Symbol], count: int = _SAMPLES, *, seed: int = 20121) -> list[dict]:
@@ -77,7 +79,9 @@ def is_zero_at(expr: sp.Expr, point: Mapping[sp.Symbol, sp.Expr]) -> bool:
     if val is sp.nan or not val.is_number:
         return False
     scale = _scale(expr, point)
-    return bool(abs(val) <= _REL_TOL * max(scale, sp.Float(1)))
+    # Floats in the expression carry only double precision: judge them at that precision.
+    tol = _FLOAT_REL_TOL if expr.has(sp.Float) else _REL_TOL
+    return bool(abs(val) <= tol * max(scale, sp.Float(1)))
 
 
 def is_identically_zero(expr: sp.Expr, *, samples: int = _SAMPLES) -> bool:

@@ -20,6 +20,7 @@ naming where the text came from and the offending token.
 from __future__ import annotations
 
 import ast
+import math
 from collections.abc import Callable, Mapping
 
 import sympy as sp
@@ -30,6 +31,7 @@ __all__ = ["parse_expression", "ALLOWED_FUNCTIONS"]
 
 _MAX_LENGTH = 20_000
 _MAX_POWER = 1_000
+_MAX_BITS = 100_000
 
 #: function name -> (SymPy constructor, allowed numbers of arguments)
 ALLOWED_FUNCTIONS: dict[str, tuple[Callable[..., sp.Expr], tuple[int, ...]]] = {
@@ -70,6 +72,17 @@ _OPERATOR_HINTS = {
 }
 
 
+def _too_big(base: sp.Expr, exponent: sp.Expr) -> bool:
+    """Whether ``base**exponent`` of two numbers would have more than ~10^5 bits."""
+    try:
+        b = abs(complex(base))
+        if b <= 2.0:
+            return False
+        return math.log2(b) * abs(complex(exponent)) > _MAX_BITS
+    except (OverflowError, ValueError):
+        return True
+
+
 class _Builder:
     def __init__(self, symbols: Mapping[str, sp.Symbol], where: str, text: str) -> None:
         self.symbols = symbols
@@ -108,6 +121,8 @@ class _Builder:
             right = self.build(node.right)
             if op is ast.Pow and right.is_number and abs(complex(right)) > _MAX_POWER:
                 raise self.fail(node, f"exponent larger than {_MAX_POWER} is not allowed")
+            if op is ast.Pow and left.is_number and right.is_number and _too_big(left, right):
+                raise self.fail(node, f"number {ast.get_source_segment(self.text, node)} is too large")
             return _BINOPS[op](left, right)
         if isinstance(node, ast.Call):
             return self.call(node)
