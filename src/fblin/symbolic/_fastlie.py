@@ -309,3 +309,23 @@ def poly_lie_derivatives(phi: sp.Expr, f: Sequence[sp.Expr], states: Sequence[sp
         out.append(ctx.to_expr(p))
     _CHAIN_CACHE.put(key, out)
     return list(out)
+
+
+def poly_jacobian(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol]) -> sp.Matrix | None:
+    r"""Jacobian :math:`\partial e_i/\partial x_j` on sparse polynomials, or ``None``.
+
+    ``None`` when an expression is not a polynomial in the states (the caller
+    then uses ``sympy.Matrix.jacobian``).
+    """
+    states_t = tuple(states)
+    if (not all(isinstance(s, sp.Symbol) and s.is_commutative for s in states_t)
+            or len(set(states_t)) != len(states_t)):
+        return None
+    exprs_t = [sp.sympify(e) for e in exprs]
+    try:
+        ctx = _context_for(exprs_t, states_t)
+        polys = [ctx.to_poly(e) for e in exprs_t]
+    except NotPolynomial:
+        return None
+    gens = ctx.ring.gens
+    return sp.Matrix([[ctx.to_expr(p.diff(gens[j])) for j in range(len(states_t))] for p in polys])

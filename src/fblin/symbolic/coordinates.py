@@ -27,10 +27,15 @@ from collections.abc import Sequence
 
 import sympy as sp
 
-from .generic import generic_rank, is_identically_zero
+from .generic import exceeds_size, generic_rank, is_identically_zero
 from .lie import jacobian
 
 __all__ = ["complementary_coordinates", "invert_map", "rewrite"]
+
+#: Equations larger than this (SymPy operation count) are not inverted: no closed form is expected.
+_MAX_OPS = 2000
+#: Solutions larger than this are not passed through ``cancel`` (gcd computations swell).
+_CANCEL_OPS = 300
 
 
 def _structural_candidates(g: sp.MatrixBase, states: Sequence[sp.Symbol]) -> list[sp.Expr] | None:
@@ -124,7 +129,7 @@ def complementary_coordinates(
 
 
 def _linear_solution(eq: sp.Expr, atom: sp.Expr) -> sp.Expr | None:
-    """Solve ``eq = 0`` for ``atom`` if ``eq`` is affine in it."""
+    """Solve ``eq = 0`` for ``atom`` if ``eq`` is affine in it (cheap tests first)."""
     d = sp.Dummy("a")
     e = eq.xreplace({atom: d}) if not atom.is_Symbol else eq.subs(atom, d)
     if e.has(atom):
@@ -132,10 +137,14 @@ def _linear_solution(eq: sp.Expr, atom: sp.Expr) -> sp.Expr | None:
     coeff = sp.diff(e, d)
     if coeff.has(d) or is_identically_zero(coeff):
         return None
-    rest = sp.expand(e - coeff * d)
-    if rest.has(d):
-        return None
-    return sp.cancel(-rest / coeff) if (-rest / coeff).is_rational_function() else -rest / coeff
+    rest = e.subs(d, 0)
+    sol = -rest / coeff
+    if exceeds_size(sol, _CANCEL_OPS):
+        return sol
+    try:
+        return sp.cancel(sol)
+    except (sp.PolynomialError, NotImplementedError):
+        return sol
 
 
 def _unknown_atoms(expr: sp.Expr, unsolved: set[sp.Symbol]) -> list[sp.Expr]:
@@ -160,7 +169,7 @@ def invert_map(
     atom_rules : dict
         Atom -> expression in ``z`` and the unsolved states.
     """
-    eqs = [sp.expand(zi - p) if p.is_polynomial() else zi - p for zi, p in zip(z, phi)]
+    eqs = [zi - p for zi, p in zip(z, phi)]
     solved: dict[sp.Symbol, sp.Expr] = {}
     rules: dict[sp.Expr, sp.Expr] = {}
     pending = list(range(len(eqs)))
@@ -168,6 +177,8 @@ def invert_map(
     while pending and progress:
         progress = False
         for idx in list(pending):
+            if exceeds_size(eqs[idx], _MAX_OPS):
+                continue
             eq = eqs[idx].subs(solved)
             unsolved = set(states) - set(solved)
             for atom in _unknown_atoms(eq, unsolved):
@@ -182,21 +193,24 @@ def invert_map(
                 pending.remove(idx)
                 progress = True
                 break
-    solved = {k: sp.simplify(v) if sp.count_ops(v) < 80 else v for k, v in solved.items()}
+    solved = {k: sp.simplify(v) if not exceeds_size(v, 80) else v for k, v in solved.items()}
     return solved, rules
 
 
 def rewrite(expr: sp.Expr, states: Sequence[sp.Symbol], solved: dict, rules: dict) -> sp.Expr | None:
     """Express ``expr`` in the new coordinates; None if states remain."""
+    complete = set(solved) == set(states)
+    if not complete and exceeds_size(expr, _MAX_OPS):
+        return None
     out = expr.subs(solved)
     if out.free_symbols & set(states) and rules:
         out = sp.expand(out).xreplace(rules)
         out = sp.expand(out.subs(solved))
     if out.free_symbols & set(states):
-        out = sp.simplify(out) if sp.count_ops(out) < 200 else out
+        out = sp.simplify(out) if not exceeds_size(out, 200) else out
         if out.free_symbols & set(states):
             return None
-    if sp.count_ops(out) < 200:
+    if not exceeds_size(out, 200):
         simpler = sp.expand(out)
         out = simpler if sp.count_ops(simpler) <= sp.count_ops(out) else out
     return out

@@ -29,6 +29,7 @@ import sympy as sp
 from ..exceptions import DimensionError, FblinError
 from ..systems.affine import AffineSystem
 from ..systems.symbols import make_symbol
+from .generic import exceeds_size
 from .function import SymbolicFunction
 from .lie import jacobian
 from .relative_degree import as_point, decoupling_matrix, output_chain, vector_relative_degree
@@ -71,7 +72,7 @@ class LinearizingFeedback:
 
 
 def _light(e: sp.Expr) -> sp.Expr:
-    if sp.count_ops(e) > 400:
+    if exceeds_size(e, 400):
         return e
     try:
         c = sp.cancel(e)

@@ -166,3 +166,18 @@ def _exact(value: float | sp.Expr) -> sp.Expr:
 def exact_point(states: Sequence[sp.Symbol], values: Sequence[float]) -> dict[sp.Symbol, sp.Expr]:
     """A point as a mapping to exact rationals."""
     return {s: _exact(v) for s, v in zip(states, values)}
+
+
+def exceeds_size(expr: sp.Basic, limit: int) -> bool:
+    """Whether ``expr`` has more than ``limit`` nodes (stops counting at the limit).
+
+    A cheap guard: :func:`sympy.count_ops` walks the whole tree, which takes
+    seconds on the expressions this guard is meant to keep away from costly
+    simplification.
+    """
+    count = 0
+    for _ in sp.preorder_traversal(expr):
+        count += 1
+        if count > limit:
+            return True
+    return False

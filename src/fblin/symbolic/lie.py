@@ -32,7 +32,7 @@ from collections.abc import Sequence
 import sympy as sp
 
 from ..exceptions import DimensionError
-from ._fastlie import poly_lie_derivatives
+from ._fastlie import poly_jacobian, poly_lie_derivatives
 
 __all__ = [
     "lie_derivative",
@@ -55,8 +55,10 @@ def _col(v: sp.MatrixBase | Sequence[sp.Expr], n: int, what: str) -> sp.Matrix:
 
 
 def jacobian(v: sp.MatrixBase | Sequence[sp.Expr], states: Sequence[sp.Symbol]) -> sp.Matrix:
-    r"""Jacobian :math:`\partial v/\partial x` of a column of expressions."""
-    return sp.Matrix(v).jacobian(list(states))
+    r"""Jacobian :math:`\partial v/\partial x` of a column of expressions (sparse-polynomial fast path)."""
+    entries = list(sp.Matrix(v))
+    fast = poly_jacobian(entries, states)
+    return fast if fast is not None else sp.Matrix(entries).jacobian(list(states))
 
 
 def _lie_scalar(phi: sp.Expr, f: sp.Matrix, states: Sequence[sp.Symbol]) -> sp.Expr:

@@ -18,16 +18,23 @@ with :math:`b_i = L_f^{r_i}h_i` (:math:`\alpha` for SISO) and the decoupling row
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import sympy as sp
 
 from ..systems.affine import AffineSystem
 from .coordinates import complementary_coordinates, invert_map, rewrite
+from .generic import exceeds_size
 from .function import SymbolicFunction
 from .lie import jacobian, lie_derivatives
 from .relative_degree import decoupling_matrix, output_chain, singular_factors, vector_relative_degree
 
 __all__ = ["NormalForm", "normal_form"]
+
+#: Above this many states the Jacobian determinant of Phi is not computed symbolically.
+_MAX_DET_STATES = 6
+#: Determinants larger than this (SymPy operation count) are not factored.
+_FACTOR_OPS = 600
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,9 +54,6 @@ class NormalForm:
         Names of the new coordinates: ``xi1 ... xir`` (``xi1_1 ...`` for MIMO), ``eta1 ...``.
     phi : SymbolicFunction or None
         :math:`\Phi(x)` (None when :math:`\eta` was not found).
-    jacobian : SymbolicFunction or None
-    singular_set : list of sympy.Expr
-        Factors of :math:`\det\partial\Phi/\partial x` that may vanish.
     inverse : SymbolicFunction or None
         :math:`x = \Phi^{-1}(z)` as a function of ``z``, where SymPy finds it.
     alpha, beta : SymbolicFunction
@@ -69,8 +73,6 @@ class NormalForm:
     eta_method: str
     z: tuple[sp.Symbol, ...]
     phi: SymbolicFunction | None
-    jacobian: SymbolicFunction | None
-    singular_set: list[sp.Expr]
     inverse: SymbolicFunction | None
     alpha: SymbolicFunction
     beta: SymbolicFunction
@@ -78,6 +80,26 @@ class NormalForm:
     beta_z: sp.Expr | None
     internal: sp.ImmutableMatrix | None
     dynamics: sp.ImmutableMatrix | None
+
+    @cached_property
+    def jacobian(self) -> SymbolicFunction | None:
+        r""":math:`\partial\Phi/\partial x` (computed on first use)."""
+        if self.phi is None:
+            return None
+        jac = sp.ImmutableMatrix(jacobian(self.phi.expr, self.system.states))
+        return SymbolicFunction(jac, self.system.states, params=self.system.params, label="dPhi/dx")
+
+    @cached_property
+    def singular_set(self) -> list[sp.Expr] | None:
+        r"""Factors of :math:`\det\partial\Phi/\partial x` that may vanish (computed on first use).
+
+        None when :math:`\Phi` is not known, or for ``n > 6`` states, where the
+        symbolic determinant is too costly (the generic rank of the Jacobian
+        is still checked when the coordinates are chosen).
+        """
+        if self.phi is None or self.system.n > _MAX_DET_STATES:
+            return None
+        return _jacobian_singular_set(self.jacobian.expr)
 
     @property
     def coordinates(self) -> tuple[sp.Expr, ...]:
@@ -154,12 +176,9 @@ def normal_form(system: AffineSystem) -> NormalForm:
     alpha = SymbolicFunction(b[0] if siso else b, states, params=params, label="alpha")
     beta = SymbolicFunction(D[0, 0] if siso else D, states, params=params, label="beta")
     if eta is None:
-        return NormalForm(system, r, xi, None, method, z[: len(xi)], None, None, [], None, alpha, beta,
+        return NormalForm(system, r, xi, None, method, z[: len(xi)], None, None, alpha, beta,
                           None, None, None, None)
     coords = sp.ImmutableMatrix([*xi, *eta])
-    jac = sp.ImmutableMatrix(jacobian(coords, states))
-    det = jac.det(method="berkowitz")
-    sing = singular_factors(det)
     solved, rules = invert_map(list(coords), states, z)
     inverse = None
     if set(solved) == set(states) and not any(v.free_symbols & set(states) for v in solved.values()):
@@ -188,9 +207,18 @@ def normal_form(system: AffineSystem) -> NormalForm:
     return NormalForm(
         system, r, xi, tuple(eta), method, z,
         SymbolicFunction(coords, states, params=params, label="Phi"),
-        SymbolicFunction(jac, states, params=params, label="dPhi/dx"),
-        sing, inverse, alpha, beta, alpha_z, beta_z, internal, dynamics,
+        inverse, alpha, beta, alpha_z, beta_z, internal, dynamics,
     )
+
+
+def _jacobian_singular_set(jac: sp.MatrixBase) -> list[sp.Expr] | None:
+    """Factors of the Jacobian determinant that may vanish; None when too large to factor."""
+    from .linearisability import _det
+
+    det = _det(sp.Matrix(jac))
+    if exceeds_size(det, _FACTOR_OPS):
+        return None
+    return singular_factors(det)
 
 
 def _matrix_in_z(mat: sp.MatrixBase, in_z) -> sp.ImmutableMatrix | None:

@@ -27,7 +27,7 @@ import sympy as sp
 
 from ..exceptions import DimensionError, RelativeDegreeError, SingularDecouplingError
 from ..systems.affine import AffineSystem
-from .generic import exact_point, is_identically_zero, is_zero_at
+from .generic import exceeds_size, exact_point, is_identically_zero, is_zero_at
 from .lie import lie_derivatives
 
 __all__ = [
@@ -77,7 +77,7 @@ def _simplify_light(expr: sp.Expr) -> sp.Expr:
     """Cheap normalisation that keeps expressions readable."""
     if expr.is_number:
         return sp.nsimplify(expr) if expr.is_Float and float(expr).is_integer() else expr
-    if sp.count_ops(expr) > 400:
+    if exceeds_size(expr, 400):
         return expr
     try:
         out = sp.cancel(expr)
@@ -315,7 +315,7 @@ def vanishing_set(row: Sequence[sp.Expr] | sp.MatrixBase, states: Sequence[sp.Sy
 
 
 def _describe_zero(factor: sp.Expr, states: Sequence[sp.Symbol]) -> str:
-    if sp.count_ops(factor) <= 60:
+    if not exceeds_size(factor, 60):
         for s in states:
             if factor.has(s) and factor.is_polynomial(s) and sp.degree(factor, s) == 1:
                 sol = sp.solve(factor, s)

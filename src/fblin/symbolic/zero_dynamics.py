@@ -23,6 +23,7 @@ import numpy as np
 import sympy as sp
 
 from ..systems.affine import AffineSystem
+from .generic import exceeds_size
 from .normal_form import NormalForm, normal_form
 
 __all__ = ["ZeroDynamics", "zero_dynamics"]
@@ -138,7 +139,7 @@ def zero_dynamics(system: AffineSystem, *, nf: NormalForm | None = None) -> Zero
         return _from_linearization(system, dim, nf)
     eqs = sp.ImmutableMatrix(nf.internal.subs({s: 0 for s in nf.xi_symbols}))
     numeric_eqs = sp.ImmutableMatrix(eqs.subs(system.params))
-    eqs_display = sp.ImmutableMatrix([sp.expand(e) if sp.count_ops(e) < 200 else e for e in eqs])
+    eqs_display = sp.ImmutableMatrix([sp.expand(e) if not exceeds_size(e, 200) else e for e in eqs])
     equilibria = _equilibria(numeric_eqs, eta)
     if not equilibria:
         return ZeroDynamics(dim, nf.internal, eqs_display, eta, [], None, None,

@@ -1,0 +1,105 @@
+"""``fblin`` command line: a thin layer over the public API.
+
+Exit codes: 0 success; 2 bad input (one line on stderr, no traceback);
+1 internal error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import traceback
+from collections.abc import Sequence
+
+from ..exceptions import FblinError
+
+__all__ = ["main"]
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line and exit code 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise _UsageError(f"{self.prog}: {message} (see '{self.prog} --help')")
+
+
+class _UsageError(Exception):
+    pass
+
+
+def _parse_point(text: str) -> dict[str, float]:
+    point: dict[str, float] = {}
+    for item in text.split(","):
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise _UsageError(f"--point: expected name=value pairs separated by commas (e.g. x1=0.1,x2=0), got {item!r}")
+        try:
+            point[name.strip()] = float(value)
+        except ValueError:
+            raise _UsageError(f"--point: value of {name.strip()!r} is not a number: {value!r}") from None
+    return point
+
+
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    from ..symbolic.report import analyze
+    from ..systems.model_file import load_model_file
+
+    model = load_model_file(args.model)
+    point = _parse_point(args.point) if args.point else model.point
+    report = analyze(model.system, at=point)
+    if args.json:
+        print(json.dumps(report.to_dict(), indent=2))
+    elif args.latex:
+        print(report.to_latex())
+    else:
+        print(report)
+    return 0
+
+
+def _cmd_models(args: argparse.Namespace) -> int:
+    from ..systems.model_file import bundled_models
+
+    for name in bundled_models():
+        print(name)
+    return 0
+
+
+def _build_parser() -> _Parser:
+    parser = _Parser(prog="fblin", description="Feedback linearisation of nonlinear systems.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p = sub.add_parser("analyze", help="symbolic analysis of a model file (or a bundled model name)")
+    p.add_argument("model", help="path to a TOML model file, or the name of a bundled model (see 'fblin models')")
+    p.add_argument("--point", help="point of interest, e.g. x1=0.1,x2=0 (default: [analysis] point of the file)")
+    fmt = p.add_mutually_exclusive_group()
+    fmt.add_argument("--json", action="store_true", help="print one JSON object")
+    fmt.add_argument("--latex", action="store_true", help="print LaTeX")
+    p.set_defaults(func=_cmd_analyze)
+    m = sub.add_parser("models", help="list the bundled example models")
+    m.set_defaults(func=_cmd_models)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code."""
+    parser = _build_parser()
+    try:
+        args = parser.parse_args(argv)
+        return args.func(args)
+    except _UsageError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+    except FblinError as exc:
+        print(f"fblin: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("fblin: interrupted", file=sys.stderr)
+        return 1
+    except Exception:  # noqa: BLE001 - internal errors get a traceback and exit code 1
+        traceback.print_exc()
+        print("fblin: internal error (a bug in fblin); please report it with the traceback above", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
