@@ -1,9 +1,22 @@
 """fblin — feedback linearisation of nonlinear systems.
 
 The public API is re-exported here explicitly; importing fblin never imports
-matplotlib or an algorithmic-differentiation framework.
+matplotlib, python-control (loaded on first use) or an algorithmic-differentiation
+framework.
+
+Rooms of the package
+--------------------
+systems/   AffineSystem, the safe expression parser, TOML model files, example factories
+symbolic/  Lie derivatives, relative degree, normal form, zero dynamics, feedback,
+           exact linearisability, the analysis report, and codegen (symbolic -> numeric)
+ad/        numeric Lie derivatives by Taylor-mode AD, compiled evaluators
+cli/       the ``fblin`` command
 """
 
+from .ad import CompilerError as CompilerError
+from .ad import TaylorLie as TaylorLie
+from .ad import UnsupportedFunctionError as UnsupportedFunctionError
+from .ad import compile_expressions as compile_expressions
 from .exceptions import DimensionError as DimensionError
 from .exceptions import FblinError as FblinError
 from .exceptions import MissingDependencyError as MissingDependencyError
@@ -14,6 +27,34 @@ from .exceptions import RelativeDegreeError as RelativeDegreeError
 from .exceptions import SimulationError as SimulationError
 from .exceptions import SingularDecouplingError as SingularDecouplingError
 from .exceptions import UnsafeExpressionError as UnsafeExpressionError
+from .symbolic.feedback import LinearizingFeedback as LinearizingFeedback
+from .symbolic.feedback import linearizing_feedback as linearizing_feedback
+from .symbolic.function import SymbolicFunction as SymbolicFunction
+from .symbolic.lie import ad as ad
+from .symbolic.lie import ad_minus as ad_minus
+from .symbolic.lie import lie_bracket as lie_bracket
+from .symbolic.lie import lie_derivative as lie_derivative
+from .symbolic.lie import lie_derivative_covector as lie_derivative_covector
+from .symbolic.lie import lie_derivatives as lie_derivatives
+from .symbolic.linearisability import LinearizabilityResult as LinearizabilityResult
+from .symbolic.linearisability import controllability_matrix as controllability_matrix
+from .symbolic.linearisability import exact_linearizability as exact_linearizability
+from .symbolic.linearisability import involutive as involutive
+from .symbolic.linearization import linearize as linearize
+from .symbolic.normal_form import NormalForm as NormalForm
+from .symbolic.normal_form import normal_form as normal_form
+from .symbolic.relative_degree import decoupling_matrix as decoupling_matrix
+from .symbolic.relative_degree import relative_degree as relative_degree
+from .symbolic.relative_degree import singular_set as singular_set
+from .symbolic.relative_degree import vector_relative_degree as vector_relative_degree
+from .symbolic.report import AnalysisReport as AnalysisReport
+from .symbolic.report import analyze as analyze
+from .symbolic.zero_dynamics import ZeroDynamics as ZeroDynamics
+from .symbolic.zero_dynamics import zero_dynamics as zero_dynamics
 from .systems.affine import AffineSystem as AffineSystem
+from .systems.model_file import ModelFile as ModelFile
+from .systems.model_file import bundled_models as bundled_models
+from .systems.model_file import load_model as load_model
+from .systems.model_file import load_model_file as load_model_file
 
 __version__ = "0.1.0"
