@@ -23,7 +23,8 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not slow"
 
 bench: $(STAMP)
-	$(BIN)/python benchmarks/bench_mass_chain.py
+	$(BIN)/python benchmarks/bench_symbolic_chain.py --quick
+	$(BIN)/python benchmarks/bench_numeric_chain.py
 	$(BIN)/python benchmarks/bench_duffing_feedback.py
 
 clean:
