@@ -1,11 +1,11 @@
-"""Linearising feedback of the Duffing oscillator: compiled C (fblin.ad) vs sympy.lambdify.
+"""Linearising feedback of the Duffing oscillator: compiled C (fblin.autodiff) vs sympy.lambdify.
 
 Duffing (Floren eq 23): m y'' + c_l y' + k_l y + k_q y^2 + k_c y^3 = u,
 m = 1, c_l = 1, k_l = 500, k_q = 5e4, k_c = 1e8; x = (y, y'), h = x1, and
 u = (v - L_f^2 h)/(L_g L_f h) = m v + c_l x2 + k_l x1 + k_q x1^2 + k_c x1^3.
 
 Rows: one call with Python floats, one call with a NumPy state, 10^5 states
-batched; for fblin.ad both compile_expressions (symbolic u, compiled) and
+batched; for fblin.autodiff both compile_expressions (symbolic u, compiled) and
 TaylorLie (no symbolic u at all).  The issue quotes lambdify at 7.6 µs per call
 and 48 ms per 10^5 states on its machine.
 
@@ -19,7 +19,7 @@ import time
 import numpy as np
 import sympy as sp
 
-from fblin.ad import TaylorLie, compile_expressions
+from fblin.autodiff import TaylorLie, compile_expressions
 from fblin.symbolic.codegen import NumericFunction
 from fblin.symbolic.lie import lie_derivative
 from fblin.systems.affine import AffineSystem

@@ -1,4 +1,4 @@
-"""Numeric linearising feedback of the mass chain by Taylor-mode AD (fblin.ad.TaylorLie).
+"""Numeric linearising feedback of the mass chain by Taylor-mode AD (fblin.autodiff.TaylorLie).
 
 For N = 2..12 masses (n = r = 2N): set-up time (tape + C generation + a cold
 compile, no disk cache), time per state of ``feedback(x, v)`` called one state
@@ -17,7 +17,7 @@ import time
 import numpy as np
 import sympy as sp
 
-from fblin.ad import TaylorLie
+from fblin.autodiff import TaylorLie
 from fblin.symbolic.lie import lie_derivatives
 from fblin.systems.examples import mass_chain
 

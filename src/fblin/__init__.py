@@ -9,14 +9,14 @@ Rooms of the package
 systems/   AffineSystem, the safe expression parser, TOML model files, example factories
 symbolic/  Lie derivatives, relative degree, normal form, zero dynamics, feedback,
            exact linearisability, the analysis report, and codegen (symbolic -> numeric)
-ad/        numeric Lie derivatives by Taylor-mode AD, compiled evaluators
+autodiff/  numeric Lie derivatives by Taylor-mode AD, compiled evaluators
 cli/       the ``fblin`` command
 """
 
-from .ad import CompilerError as CompilerError
-from .ad import TaylorLie as TaylorLie
-from .ad import UnsupportedFunctionError as UnsupportedFunctionError
-from .ad import compile_expressions as compile_expressions
+from .autodiff import CompilerError as CompilerError
+from .autodiff import TaylorLie as TaylorLie
+from .autodiff import UnsupportedFunctionError as UnsupportedFunctionError
+from .autodiff import compile_expressions as compile_expressions
 from .exceptions import DimensionError as DimensionError
 from .exceptions import FblinError as FblinError
 from .exceptions import MissingDependencyError as MissingDependencyError

@@ -90,6 +90,8 @@ class NumericFunction:
         if len(extra) != len(self.extra):
             raise DimensionError(f"expected {len(self.extra)} argument(s) after x, got {len(extra)}")
         batch = xa.shape[:-1]
+        if not batch:
+            return self._single(xa, extra)
         cols = [xa[..., i] for i in range(n)]
         for group, value in zip(self.extra, extra):
             va = np.asarray(value, dtype=float)
@@ -103,7 +105,19 @@ class NumericFunction:
             cols.extend(np.broadcast_to(va[..., j], batch) for j in range(k))
         values = self._func(*cols)
         out = np.stack([np.broadcast_to(np.asarray(v, dtype=float), batch) for v in values], axis=-1)
-        out = out.reshape((*batch, *self.shape))
-        if not batch and not self.shape:
-            return float(out)
-        return out
+        return out.reshape((*batch, *self.shape))
+
+    def _single(self, xa: np.ndarray, extra: tuple[Any, ...]) -> Any:
+        """One state: plain floats through the generated code (no broadcasting overhead)."""
+        args = xa.tolist()
+        for group, value in zip(self.extra, extra):
+            va = np.asarray(value, dtype=float).reshape(-1)
+            if va.shape != (len(group),):
+                raise DimensionError(
+                    f"argument for {[s.name for s in group]}: expected {len(group)} value(s), got shape {np.shape(value)}"
+                )
+            args.extend(va.tolist())
+        values = self._func(*args)
+        if not self.shape:
+            return float(values[0])
+        return np.array(values, dtype=float).reshape(self.shape)

@@ -287,6 +287,22 @@ class AffineSystem:
         return AffineSystem(self.states, self.f, self.g, _column(h, known, "h"), inputs=self.inputs,
                             params=self.params, name=self.name)
 
+    def function(self, expr: Any, *, extra: Sequence[Sequence[sp.Symbol]] = (), label: str | None = None) -> Any:
+        """Wrap a SymPy expression in the states as a numeric :class:`~fblin.SymbolicFunction`.
+
+        The parameter values of the system are used for numeric evaluation.
+
+        Examples
+        --------
+        >>> from fblin import lie_derivative
+        >>> s = AffineSystem(["x1", "x2"], ["x2", "-k*x1"], ["0", "1"], "x1", params={"k": 2.0})
+        >>> s.function(lie_derivative(s.h[0], s.f, s.states, 2))([3.0, 0.0])
+        -6.0
+        """
+        from ..symbolic.function import SymbolicFunction
+
+        return SymbolicFunction(expr, self.states, extra=extra, params=self.params, label=label)
+
     def rhs(self) -> sp.ImmutableMatrix:
         r"""The right-hand side :math:`f(x) + g(x)u` in the input symbols."""
         return sp.ImmutableMatrix(self.f + self.g * sp.Matrix(self.inputs))

@@ -1,4 +1,4 @@
-"""Errors of the algorithmic-differentiation subpackage :mod:`fblin.ad`.
+"""Errors of the algorithmic-differentiation subpackage :mod:`fblin.autodiff`.
 
 Both subclass :class:`fblin.FblinError` and the matching built-in exception.
 """

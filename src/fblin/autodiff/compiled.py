@@ -3,7 +3,7 @@ r"""Compiled C evaluation of small SymPy expressions: :func:`compile_expressions
 For the "under a microsecond per call" class of use, such as a linearising
 feedback :math:`u(x, v)` in a simulation or a real-time loop.  The expressions
 are reduced by :func:`sympy.cse`, printed as straight-line C99, compiled once
-(cached on disk, see :mod:`fblin.ad.ccompile`) and called through ctypes.
+(cached on disk, see :mod:`fblin.autodiff.ccompile`) and called through ctypes.
 
 Three entries share one body:
 

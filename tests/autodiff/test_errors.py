@@ -1,4 +1,4 @@
-"""Bad input to fblin.ad: each error path, with the argument named in the message."""
+"""Bad input to fblin.autodiff: each error path, with the argument named in the message."""
 
 from __future__ import annotations
 
@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import sympy as sp
 
-import fblin.ad.ccompile as ccompile
-import fblin.ad.taylor_lie as taylor_lie
-from fblin.ad import CompilerError, TaylorLie, UnsupportedFunctionError, compile_expressions
+import fblin.autodiff.ccompile as ccompile
+import fblin.autodiff.taylor_lie as taylor_lie
+from fblin.autodiff import CompilerError, TaylorLie, UnsupportedFunctionError, compile_expressions
 from fblin.exceptions import DimensionError, FblinError, RelativeDegreeError, SingularDecouplingError
 from fblin.systems.affine import AffineSystem
 from fblin.systems.examples import mass_chain

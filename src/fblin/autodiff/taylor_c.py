@@ -1,8 +1,8 @@
 r"""C source for Taylor propagation of :math:`\dot x = f(x)` with tangents, for one system.
 
-The generated code is straight-line over the operations of a :class:`~fblin.ad.tape.Tape`
+The generated code is straight-line over the operations of a :class:`~fblin.autodiff.tape.Tape`
 (after CSE) inside a loop over the Taylor order ``k``; the convolutions are
-small inline loops.  The formulas are those of :mod:`fblin.ad.taylor_rules`
+small inline loops.  The formulas are those of :mod:`fblin.autodiff.taylor_rules`
 (Griewank & Walther, *Evaluating Derivatives*, 2nd ed., ch. 13).
 
 Entry points of the library (``KP = K + 1``; arrays row-major)::

@@ -1,4 +1,4 @@
-"""Shape checks shared by the numeric entry points of :mod:`fblin.ad`.
+"""Shape checks shared by the numeric entry points of :mod:`fblin.autodiff`.
 
 A state is ``(n,)``, a batch of states ``(B, n)``; further arguments (such as
 the new input ``v``) are ``(k,)`` for all states or ``(B, k)`` per state, and a

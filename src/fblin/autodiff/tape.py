@@ -1,7 +1,7 @@
 r"""A straight-line program ("tape") of elementary operations built from SymPy expressions.
 
 The tape is the common input of the two Taylor-propagation back ends
-(:mod:`fblin.ad.taylor_numpy` and :mod:`fblin.ad.taylor_c`).  It is built
+(:mod:`fblin.autodiff.taylor_numpy` and :mod:`fblin.autodiff.taylor_c`).  It is built
 after :func:`sympy.cse`, so shared subexpressions are evaluated once, and
 numbers are folded into the operations: constants never occupy a slot.
 

@@ -1,4 +1,4 @@
-r"""Taylor-mode Lie derivatives (fblin.ad.TaylorLie) against the symbolic route.
+r"""Taylor-mode Lie derivatives (fblin.autodiff.TaylorLie) against the symbolic route.
 
 Tolerance: relative 1e-10 (with an absolute floor of 1e-10 times the largest
 reference value, for entries that are exactly zero).  Both sides are
@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from fblin.ad import TaylorLie
-from fblin.ad.ccompile import find_compiler
+from fblin.autodiff import TaylorLie
+from fblin.autodiff.ccompile import find_compiler
 from fblin.symbolic.codegen import NumericFunction
 from fblin.symbolic.lie import lie_derivatives
 from fblin.systems.affine import AffineSystem

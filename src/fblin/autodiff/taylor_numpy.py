@@ -1,9 +1,9 @@
 r"""Univariate Taylor propagation of :math:`\dot x = f(x)` with tangents, vectorised in NumPy.
 
-The pure-NumPy back end of :class:`fblin.ad.TaylorLie`: slower than the
+The pure-NumPy back end of :class:`fblin.autodiff.TaylorLie`: slower than the
 compiled one (a Python loop over Taylor order and operations, each vectorised
 over the batch) but needs no compiler.  The output layout is the one of the C
-kernels of :mod:`fblin.ad.taylor_c`.
+kernels of :mod:`fblin.autodiff.taylor_c`.
 
 For the trajectory :math:`x(t)` of :math:`\dot x = f(x)`, :math:`x(0) = x_0`,
 the coefficients obey :math:`(k+1)x_{k+1} = [f(x(t))]_k`, and
@@ -50,7 +50,7 @@ def propagate(tape: Tape, x: np.ndarray, seed: np.ndarray, K: int, KT: int, *,
         Highest order of the tangents, ``KT <= K``.
     shadow : bool, default False
         Propagate the magnitude shadow of the tangents instead (see
-        :func:`~fblin.ad.taylor_rules.tangent_step`); pass ``|seed|``.
+        :func:`~fblin.autodiff.taylor_rules.tangent_step`); pass ``|seed|``.
 
     Returns
     -------

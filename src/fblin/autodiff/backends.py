@@ -1,4 +1,4 @@
-r"""The two evaluators behind :class:`fblin.ad.TaylorLie`: compiled C and pure NumPy.
+r"""The two evaluators behind :class:`fblin.autodiff.TaylorLie`: compiled C and pure NumPy.
 
 Both expose the same methods on batches of states ``X`` of shape ``(B, n)``:
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from fblin.ad import compile_expressions
-from fblin.ad.ccompile import cache_dir, find_compiler
+from fblin.autodiff import compile_expressions
+from fblin.autodiff.ccompile import cache_dir, find_compiler
 
 pytestmark = pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
 

@@ -20,7 +20,7 @@ expressed through already computed series (``exp``: :math:`c`; ``sin``:
 
 Arrays: values ``V[slot]`` have shape ``(K+1, 1, B)`` and tangents ``D[slot]``
 shape ``(K+1, NT, B)``, so the same rule serves both by broadcasting.  The C
-emitter :mod:`fblin.ad.taylor_c` implements the same formulas; the tests check
+emitter :mod:`fblin.autodiff.taylor_c` implements the same formulas; the tests check
 that both agree.
 """
 
