@@ -38,7 +38,7 @@ class SymbolicFunction:
     >>> import sympy as sp
     >>> x, k = sp.symbols("x k", real=True)
     >>> fn = SymbolicFunction(k * x**2, [x], params={k: 3.0}, label="phi")
-    >>> str(fn), fn(2.0 * 1)
+    >>> str(fn), fn(2.0)
     ('k*x**2', 12.0)
     """
 
