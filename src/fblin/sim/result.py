@@ -1,0 +1,180 @@
+r"""The result of :func:`fblin.sim.simulate`: :class:`SimulationResult` and :class:`SimulationEvent`.
+
+Status codes (``result.status``), in the manner of :func:`scipy.integrate.solve_ivp`:
+
+====  ====================  ==========================================================
+code  name                  meaning
+====  ====================  ==========================================================
+ 0    ``SUCCESS``           reached the end of ``t_span``
+ 1    ``DIVERGED``          stopped: non-finite state or :math:`\|x\|_\infty` above
+                            ``divergence_bound``; ``divergence_time`` says when
+-1    ``SOLVER_FAILURE``    the integrator failed (step size underflow, too many
+                            steps or events); ``failure_time``/``failure_state`` say
+                            where
+====  ====================  ==========================================================
+
+The arrays always cover the part that was simulated, so a stopped run still
+shows its history up to the stop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import DimensionError, SimulationError
+
+__all__ = ["SimulationResult", "SimulationEvent", "SUCCESS", "DIVERGED", "SOLVER_FAILURE"]
+
+SUCCESS = 0
+DIVERGED = 1
+SOLVER_FAILURE = -1
+
+
+@dataclass(frozen=True)
+class SimulationEvent:
+    """A located event.
+
+    Attributes
+    ----------
+    t : float
+        Event time.
+    kind : str
+        ``"saturation_on"``, ``"saturation_off"``, ``"switch"`` (a switching
+        surface of the plant or of ``events=``) or ``"divergence"``.
+    index : int
+        The input (saturation) or the surface (switch) concerned; 0 otherwise.
+    x : ndarray (n,)
+        The state at ``t``.
+    """
+
+    t: float
+    kind: str
+    index: int
+    x: np.ndarray
+
+    def __post_init__(self) -> None:
+        kinds = ("saturation_on", "saturation_off", "switch", "divergence")
+        if self.kind not in kinds:
+            raise DimensionError(f"SimulationEvent.kind: expected one of {kinds}, got {self.kind!r}")
+
+
+def _frozen(a: Any, ndim: int, name: str) -> np.ndarray:
+    arr = np.array(a, dtype=float)
+    if arr.ndim != ndim:
+        raise DimensionError(f"SimulationResult.{name}: expected {ndim} dimension(s), got shape {arr.shape}")
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    r"""Trajectories and status of a closed-loop simulation.
+
+    Attributes
+    ----------
+    t : ndarray (N,)
+        Times: the sample instants of a sampled run, the solver's steps (or
+        ``t_eval``, plus event instants) of a continuous run.
+    x : ndarray (n, N)
+        Plant state.
+    y : ndarray (p, N)
+        Measured output :math:`h(x) + w` (equal to ``y_true`` without noise).
+    y_true : ndarray (p, N)
+        Noise-free output :math:`h(x)`.
+    u : ndarray (m, N)
+        Input applied to the plant (after saturation).  In a sampled run
+        ``u[:, k]`` is held on :math:`[t_k, t_{k+1})`.
+    u_demand : ndarray (m, N)
+        Controller output before saturation.
+    v : ndarray (q, N)
+        New input of the controller (outer loop), ``(0, N)`` when there is none.
+    reference : ndarray (r, N)
+        Logged reference, ``(0, N)`` when the controller has none.
+    saturated : ndarray of bool (m, N)
+        Where :math:`|u_{\mathrm{demand}}| > \kappa` (or, in a continuous run, the
+        saturated phase).
+    events : tuple of SimulationEvent
+    success : bool
+    status : int
+        ``SUCCESS`` (0), ``DIVERGED`` (1) or ``SOLVER_FAILURE`` (-1).
+    message : str
+    divergence_time, failure_time : float or None
+    failure_state : ndarray (n,) or None
+        State at the failure (or at the divergence).
+    noise_std : ndarray (p,)
+        Standard deviation of the output noise that was added (zeros without noise).
+    mode : str
+        ``"continuous"``, ``"sampled"`` or ``"multirate"``.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    y_true: np.ndarray
+    u: np.ndarray
+    u_demand: np.ndarray
+    v: np.ndarray
+    reference: np.ndarray
+    saturated: np.ndarray
+    status: int
+    message: str
+    mode: str
+    events: tuple[SimulationEvent, ...] = ()
+    divergence_time: float | None = None
+    failure_time: float | None = None
+    failure_state: np.ndarray | None = None
+    noise_std: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def __post_init__(self) -> None:
+        t = _frozen(self.t, 1, "t")
+        object.__setattr__(self, "t", t)
+        N = t.size
+        for name in ("x", "y", "y_true", "u", "u_demand", "v", "reference"):
+            arr = _frozen(getattr(self, name), 2, name)
+            if arr.shape[1] != N:
+                raise DimensionError(f"SimulationResult.{name}: expected {N} columns (one per time), got {arr.shape}")
+            object.__setattr__(self, name, arr)
+        sat = np.array(self.saturated, dtype=bool)
+        if sat.shape != self.u.shape:
+            raise DimensionError(f"SimulationResult.saturated: expected shape {self.u.shape}, got {sat.shape}")
+        sat.setflags(write=False)
+        object.__setattr__(self, "saturated", sat)
+        if self.status not in (SUCCESS, DIVERGED, SOLVER_FAILURE):
+            raise DimensionError(f"SimulationResult.status: expected 0, 1 or -1, got {self.status!r}")
+        if self.mode not in ("continuous", "sampled", "multirate"):
+            raise DimensionError(f"SimulationResult.mode: unknown mode {self.mode!r}")
+        object.__setattr__(self, "events", tuple(self.events))
+        object.__setattr__(self, "noise_std", _frozen(self.noise_std, 1, "noise_std"))
+
+    @property
+    def success(self) -> bool:
+        """True when the run reached the end of ``t_span``."""
+        return self.status == SUCCESS
+
+    @property
+    def diverged(self) -> bool:
+        """True when the run was stopped by the divergence test."""
+        return self.status == DIVERGED
+
+    @property
+    def solver_failed(self) -> bool:
+        """True when the integrator failed."""
+        return self.status == SOLVER_FAILURE
+
+    @property
+    def saturation_active(self) -> bool:
+        """True if any input was saturated at any logged time."""
+        return bool(self.saturated.any())
+
+    def raise_for_status(self) -> SimulationResult:
+        """Return ``self`` on success, else raise :class:`~fblin.exceptions.SimulationError` with the message."""
+        if not self.success:
+            raise SimulationError(self.message)
+        return self
+
+    def __repr__(self) -> str:
+        return (f"SimulationResult(mode={self.mode!r}, status={self.status}, N={self.t.size}, "
+                f"n={self.x.shape[0]}, m={self.u.shape[0]}, message={self.message!r})")

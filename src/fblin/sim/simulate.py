@@ -1,0 +1,715 @@
+r"""Closed-loop simulation: :func:`simulate`.
+
+Three modes, chosen by the arguments:
+
+continuous (no ``sample_time``)
+    :func:`scipy.integrate.solve_ivp` on :math:`\dot x = f(x) + g(x)\,
+    \mathrm{sat}_{\pm\kappa}(u(t, x))`.  Saturation limits and switching
+    surfaces of piecewise plants are located as events; integration stops at
+    each and restarts in the new phase (inside a saturated phase :math:`u_j`
+    is the constant :math:`\pm\kappa_j`), so no step crosses a discontinuity.
+sampled (``sample_time=delta``, or a stepping controller)
+    The controller runs at :math:`t_k = t_0 + k\delta`; its output is held
+    (zero-order hold) and the plant is integrated over each interval by the
+    adaptive Dormand--Prince 5(4) pair in compiled C
+    (:class:`~fblin.sim.plant.Plant`), not by Euler.
+multi-rate (``outer=``, ``outer_period=t_out``, ``sample_time=t_in``)
+    ``v = outer(t, y)`` at :math:`t_0 + j\,t_{\mathrm{out}}`, held; the inner
+    controller ``u = inner(t, x, v)`` at every :math:`t_{\mathrm{in}} =
+    t_{\mathrm{out}}/N`.
+
+Output noise
+------------
+White Gaussian noise :math:`w_k \sim \mathcal N(0, \sigma_i^2)` is added to
+output :math:`i` at the logged times, drawn from
+``numpy.random.default_rng(seed)`` as one ``(p, N)`` block (so a seed gives the
+same noise whatever the loop does).  With ``noise_snr_db`` the level is
+
+.. math::  \mathrm{SNR} = 20\log_{10}\frac{\operatorname{std}(y_i)}{\sigma_i}
+           \quad\Longrightarrow\quad \sigma_i = \operatorname{std}(y_i)\,10^{-\mathrm{SNR}/20},
+
+with :math:`\operatorname{std}` the population standard deviation (about the
+mean, ``ddof=0``) of the *noise-free* output of the same run over its logged
+times.  When the noise cannot affect the loop (no outer loop: state-feedback
+controllers see the true state) that output is the run's own ``y_true``; in a
+multi-rate run, where the outer loop sees the noisy :math:`y`, a first
+noise-free pass provides it.  ``noise_std`` gives :math:`\sigma` directly.
+
+Divergence
+----------
+A run stops, flagged ``DIVERGED`` with the time, when the state becomes
+non-finite or :math:`\|x\|_\infty` exceeds ``divergence_bound`` (located as
+an event in continuous runs, checked at each sample in sampled runs).
+
+References
+----------
+G. F. Franklin, J. D. Powell and M. Workman, *Digital Control of Dynamic
+Systems*, 3rd ed., 1998, §4.3 (zero-order hold equivalents).
+L. F. Shampine and S. Thompson, "Event location for ordinary differential
+equations", Comput. Math. Appl. 39 (2000) 43--54.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import DimensionError, SimulationError
+from ..systems.affine import AffineSystem
+from .events import switching_surfaces
+from .plant import ZOH_MAX_STEPS, ZOH_NONFINITE, ZOH_OK, Plant
+from .protocols import is_stepping
+from .result import DIVERGED, SOLVER_FAILURE, SUCCESS, SimulationEvent, SimulationResult
+
+__all__ = ["simulate"]
+
+_RATIO_TOL = 1e-9
+
+
+# ---------------------------------------------------------------------------------------------- settings
+def _positive(value: Any, name: str, *, allow_inf: bool = False) -> float:
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise DimensionError(f"{name}: expected a positive number, got {value!r}") from None
+    if not (out > 0) or (math.isinf(out) and not allow_inf) or math.isnan(out):
+        extra = "" if not allow_inf else " (inf disables it)"
+        raise DimensionError(f"{name}: expected a positive{'' if allow_inf else ' finite'} number{extra}, "
+                             f"got {value!r}")
+    return out
+
+
+def _ratio(a: float, b: float, what: str, fix: str) -> int:
+    """The integer a/b, or a DimensionError if a/b is not an integer within 1e-9 relative."""
+    r = a / b
+    k = round(r)
+    if k < 1 or abs(r - k) > _RATIO_TOL * max(1.0, r):
+        raise DimensionError(f"{what} = {r!r} is not an integer (within {_RATIO_TOL:g} relative); {fix}")
+    return int(k)
+
+
+@dataclass(frozen=True)
+class _Settings:
+    """Validated options of one :func:`simulate` call."""
+
+    t0: float
+    tf: float
+    sample_time: float | None
+    outer_period: float | None
+    kappa: np.ndarray | None
+    noise_snr_db: float | None
+    noise_std: np.ndarray | None
+    divergence_bound: float
+    rtol: float
+    atol: float
+    method: str
+    t_eval: np.ndarray | None
+    max_step: float
+    substeps: int
+    max_substeps: int
+    max_events: int
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.t0) and math.isfinite(self.tf)) or not self.tf > self.t0:
+            raise DimensionError(
+                f"t_span: expected finite (t0, tf) with tf > t0, got ({self.t0!r}, {self.tf!r})")
+        if self.noise_snr_db is not None and self.noise_std is not None:
+            raise DimensionError("noise_snr_db and noise_std: give one of them, not both")
+        if self.noise_snr_db is not None and not math.isfinite(self.noise_snr_db):
+            raise DimensionError(f"noise_snr_db: expected a finite number of decibels, got {self.noise_snr_db!r}")
+        if self.sample_time is not None:
+            if self.t_eval is not None:
+                raise DimensionError("t_eval: only for continuous runs; a sampled run logs at the sample instants")
+            _ratio(self.tf - self.t0, self.sample_time, "(tf - t0)/sample_time",
+                   "choose t_span as a whole number of sample periods")
+            if self.outer_period is not None:
+                _ratio(self.outer_period, self.sample_time, "outer_period/sample_time",
+                       "the inner period must divide the outer one: sample_time = outer_period/N, N integer")
+        elif self.substeps:
+            raise DimensionError("substeps: only for sampled runs (give sample_time=)")
+        if self.t_eval is not None:
+            te = self.t_eval
+            if te.ndim != 1 or te.size == 0 or np.any(np.diff(te) <= 0):
+                raise DimensionError(f"t_eval: expected a strictly increasing 1-D array, got shape {te.shape}")
+            if te[0] < self.t0 or te[-1] > self.tf:
+                raise DimensionError(f"t_eval: values must lie in t_span [{self.t0}, {self.tf}], "
+                                     f"got [{te[0]}, {te[-1]}]")
+
+
+def _int_option(value: Any, name: str, *, allow_zero: bool) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < (0 if allow_zero else 1):
+        raise DimensionError(f"{name}: expected a {'non-negative' if allow_zero else 'positive'} integer, "
+                             f"got {value!r}")
+    return int(value)
+
+
+def _per_channel(value: Any, k: int, name: str, *, positive: bool) -> np.ndarray:
+    arr = np.array(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(k, float(arr))
+    if arr.shape != (k,):
+        raise DimensionError(f"{name}: expected a number or an array of shape ({k},), got shape {arr.shape}")
+    bad = ~(arr > 0) if positive else ~(arr >= 0)
+    if np.any(bad | np.isnan(arr)):
+        raise DimensionError(f"{name}: expected {'positive' if positive else 'non-negative'} values, got {arr}")
+    if not positive and not np.all(np.isfinite(arr)):
+        raise DimensionError(f"{name}: expected finite values, got {arr}")
+    return arr
+
+
+# ---------------------------------------------------------------------------------------------- controllers
+def _as_input(value: Any, m: int, where: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise DimensionError(f"{where}: expected a number or an array of shape ({m},), "
+                             f"got {type(value).__name__}") from None
+    if arr.shape == (m,):
+        return arr
+    if arr.ndim == 0 and m == 1:
+        return arr.reshape(1)
+    raise DimensionError(f"{where}: expected {'a number or ' if m == 1 else ''}an array of shape ({m},) "
+                         f"(one value per input), got shape {arr.shape}")
+
+
+def _as_vector(value: Any, where: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise DimensionError(f"{where}: expected a number or a 1-D array, got {type(value).__name__}") from None
+    if arr.ndim > 1:
+        raise DimensionError(f"{where}: expected a number or a 1-D array, got shape {arr.shape}")
+    return arr.reshape(-1)
+
+
+class _Stepper:
+    """Uniform stepping interface over a callable (stateless) or a stepping object."""
+
+    def __init__(self, obj: Any, name: str, arity: int) -> None:
+        self.name = name
+        self.stepping = is_stepping(obj)
+        if not self.stepping and not callable(obj):
+            kind = "u = controller(t, x)" if arity == 2 else ("u = controller(t, x, v)" if name == "controller"
+                                                                else "v = outer(t, y)")
+            raise DimensionError(
+                f"{name}: expected a callable {kind} or an object with init() and step(state, t, ...), "
+                f"got {type(obj).__name__}")
+        self.obj = obj
+
+    def init(self) -> Any:
+        return self.obj.init() if self.stepping else None
+
+    def __call__(self, state: Any, t: float, *args: Any) -> tuple[Any, Any]:
+        if self.stepping:
+            out = self.obj.step(state, t, *args)
+            if not (isinstance(out, tuple) and len(out) == 2):
+                raise DimensionError(f"{self.name}.step: expected to return (value, state), got {type(out).__name__}")
+            return out
+        return self.obj(t, *args), state
+
+
+def _optional_method(obj: Any, name: str) -> Callable[..., Any] | None:
+    fn = getattr(obj, name, None)
+    return fn if callable(fn) else None
+
+
+def _stack(columns: list[np.ndarray], N: int) -> np.ndarray:
+    if not columns:
+        return np.zeros((0, N))
+    return np.column_stack(columns) if columns[0].size else np.zeros((0, N))
+
+
+# ---------------------------------------------------------------------------------------------- public
+def simulate(
+    system: AffineSystem,
+    controller: Any,
+    t_span: Sequence[float],
+    x0: Any,
+    *,
+    sample_time: float | None = None,
+    outer: Any = None,
+    outer_period: float | None = None,
+    saturation: Any = None,
+    plant_params: Mapping[str, float] | None = None,
+    noise_snr_db: float | None = None,
+    noise_std: Any = None,
+    seed: int | np.random.Generator | None = None,
+    divergence_bound: float = 1e8,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    method: str = "RK45",
+    t_eval: Any = None,
+    max_step: float = np.inf,
+    events: Sequence[Callable[[float, np.ndarray], float]] = (),
+    substeps: int = 0,
+    max_substeps: int = 100_000,
+    max_events: int = 10_000,
+    integrator: str = "auto",
+) -> SimulationResult:
+    r"""Simulate the closed loop of an input-affine plant and a controller.
+
+    Parameters
+    ----------
+    system : AffineSystem
+        The plant :math:`\dot x = f(x) + g(x)u`, :math:`y = h(x)`, every parameter with a value.
+    controller : callable or stepping object
+        ``u = controller(t, x)`` (``controller(t, x, v)`` in a multi-rate run),
+        or an object with ``init()``, ``step(state, t, x) -> (u, state)`` and
+        ``sample_time``; see :mod:`fblin.sim.protocols`.
+    t_span : (t0, tf)
+    x0 : array_like (n,)
+    sample_time : float, optional
+        :math:`\delta > 0`: sampled-data run with zero-order hold; ``tf - t0``
+        must be a whole number of periods.  Defaults to ``controller.sample_time``
+        for a stepping controller (giving both requires them to agree).
+    outer : callable or stepping object, optional
+        ``v = outer(t, y)`` for a multi-rate run, held over ``outer_period``.
+    outer_period : float, optional
+        :math:`t_{\mathrm{out}}`; ``outer_period / sample_time`` must be an integer
+        (within :math:`10^{-9}` relative).
+    saturation : float or array_like (m,), optional
+        :math:`\kappa`: the plant receives :math:`\mathrm{sat}_{\pm\kappa}(u)`.
+    plant_params : mapping, optional
+        Parameter values of the plant only (model/plant mismatch); the controller
+        keeps whatever model it was built from.
+    noise_snr_db, noise_std : float, optional
+        Output noise level as an SNR in dB or as a standard deviation (scalar
+        or ``(p,)``); see the module notes for the definition.
+    seed : int or numpy.random.Generator, optional
+        Seed of the noise (``None``: fresh entropy, not reproducible).
+    divergence_bound : float, default 1e8
+        Stop when :math:`\|x\|_\infty` exceeds it (``inf``: only non-finite states).
+    rtol, atol : float, default 1e-8, 1e-10
+        Tolerances of ``solve_ivp`` (continuous) or of the per-interval
+        Dormand--Prince integration (sampled).
+    method : str, default "RK45"
+        ``solve_ivp`` method of continuous runs.
+    t_eval : array_like, optional
+        Logged times of a continuous run (event instants are inserted).
+    max_step : float, default inf
+        ``solve_ivp`` maximum step (continuous).
+    events : sequence of callables ``s(t, x)``, optional
+        Extra switching surfaces located in continuous runs (the integration is
+        restarted at each crossing), besides those found in the plant.
+    substeps : int, default 0
+        Sampled runs: a fixed number of Dormand--Prince steps per interval
+        (no error control) instead of the adaptive default.
+    max_substeps : int, default 100000
+        Steps allowed per hold interval before reporting a solver failure.
+    max_events : int, default 10000
+        Located events allowed before reporting a solver failure (chattering).
+    integrator : {"auto", "c", "numpy"}
+        Sampled runs: compiled C integrator (``"auto"`` falls back to
+        ``solve_ivp`` per interval without a compiler).
+
+    Returns
+    -------
+    SimulationResult
+        Check ``result.success`` / ``result.status``; ``result.raise_for_status()``
+        turns a failure into a :class:`~fblin.exceptions.SimulationError`.
+
+    Raises
+    ------
+    DimensionError
+        For impossible options (non-positive periods, non-integer ratios, wrong
+        shapes, unknown plant parameters, ...) and wrong controller outputs.
+    SimulationError
+        When ``noise_snr_db`` is asked for a constant noise-free output.
+
+    Notes
+    -----
+    Sampled runs log at the sample instants; ``u[:, k]`` is the value held on
+    :math:`[t_k, t_{k+1})`.  Between samples the plant is integrated exactly up
+    to the tolerances (see :mod:`fblin.sim.plant` for the error control).
+
+    Examples
+    --------
+    >>> from fblin import AffineSystem
+    >>> s = AffineSystem(["x"], ["x"], ["1"], "x")                # unstable plant dx/dt = x + u
+    >>> r = simulate(s, lambda t, x: -3.0 * x[0], (0.0, 1.0), [1.0], sample_time=0.01)
+    >>> r.success, r.x.shape, round(float(r.x[0, -1]), 4)
+    (True, (1, 101), 0.1313)
+    >>> bad = simulate(s, lambda t, x: 0.0, (0.0, 100.0), [1.0], sample_time=0.01, divergence_bound=1e6)
+    >>> bad.diverged, round(bad.divergence_time, 2)
+    (True, 13.82)
+    """
+    plant = Plant(system, plant_params, backend=integrator)
+    n, m, p = plant.n, plant.m, plant.p
+    try:
+        t0, tf = (float(v) for v in t_span)
+    except (TypeError, ValueError):
+        raise DimensionError(f"t_span: expected two numbers (t0, tf), got {t_span!r}") from None
+    xa = np.array(x0, dtype=float).reshape(-1) if np.ndim(x0) <= 1 else None
+    if xa is None or xa.shape != (n,):
+        raise DimensionError(f"x0: expected shape ({n},) (one value per state {[s.name for s in plant.system.states]}), "
+                             f"got shape {np.shape(x0)}")
+    if not np.all(np.isfinite(xa)):
+        raise DimensionError(f"x0: expected finite values, got {xa}")
+
+    stepping = is_stepping(controller)
+    if stepping:
+        ts = getattr(controller, "sample_time", None)
+        ts = _positive(ts, "controller.sample_time")
+        if sample_time is not None and abs(_positive(sample_time, "sample_time") - ts) > _RATIO_TOL * ts:
+            raise DimensionError(f"sample_time = {sample_time!r} disagrees with controller.sample_time = {ts!r}; "
+                                 "give one of them")
+        sample_time = ts
+    elif sample_time is not None:
+        sample_time = _positive(sample_time, "sample_time")
+    if outer is not None:
+        if sample_time is None:
+            raise DimensionError("outer: a multi-rate run needs sample_time= (the inner period t_in)")
+        if outer_period is None:
+            raise DimensionError("outer: a multi-rate run needs outer_period= (the outer period t_out)")
+        outer_period = _positive(outer_period, "outer_period")
+    elif outer_period is not None:
+        raise DimensionError("outer_period: given without outer=; pass the outer loop v = outer(t, y) too")
+    kappa = None if saturation is None else _per_channel(saturation, m, "saturation", positive=True)
+    nstd = None if noise_std is None else _per_channel(noise_std, p, "noise_std", positive=False)
+    snr = None if noise_snr_db is None else float(noise_snr_db)
+    te = None if t_eval is None else np.array(t_eval, dtype=float)
+    from scipy.integrate._ivp.ivp import METHODS
+
+    if not (isinstance(method, str) and method in METHODS):
+        raise DimensionError(f"method: expected one of {sorted(METHODS)}, got {method!r}")
+    if not isinstance(events, (list, tuple)) or not all(callable(e) for e in events):
+        raise DimensionError("events: expected a sequence of callables s(t, x)")
+    if events and sample_time is not None:
+        raise DimensionError("events: switching surfaces are located in continuous runs only (no sample_time)")
+    settings = _Settings(
+        t0=t0, tf=tf, sample_time=sample_time, outer_period=outer_period, kappa=kappa, noise_snr_db=snr,
+        noise_std=nstd, divergence_bound=_positive(divergence_bound, "divergence_bound", allow_inf=True),
+        rtol=_positive(rtol, "rtol"), atol=_positive(atol, "atol"), method=method, t_eval=te,
+        max_step=_positive(max_step, "max_step", allow_inf=True),
+        substeps=_int_option(substeps, "substeps", allow_zero=True),
+        max_substeps=_int_option(max_substeps, "max_substeps", allow_zero=False),
+        max_events=_int_option(max_events, "max_events", allow_zero=True),
+    )
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    noisy = snr is not None or (nstd is not None and np.any(nstd > 0))
+
+    if sample_time is None:
+        run = _continuous(plant, controller, xa, settings, list(events))
+        sigma = _sigma(run["y_true"], settings, p)
+        z = rng.standard_normal((p, run["t"].size)) if noisy else np.zeros((p, run["t"].size))
+        return _result(run, sigma, sigma[:, None] * z, "continuous")
+
+    K = _ratio(tf - t0, sample_time, "(tf - t0)/sample_time", "")
+    z = rng.standard_normal((p, K + 1)) if noisy else np.zeros((p, K + 1))
+    mode = "multirate" if outer is not None else "sampled"
+    if outer is not None and snr is not None:
+        clean = _sampled(plant, controller, outer, xa, settings, K, np.zeros((p, K + 1)))
+        sigma = _sigma(clean["y_true"], settings, p)
+    else:
+        sigma = None if snr is not None else (nstd if nstd is not None else np.zeros(p))
+    if sigma is not None:
+        run = _sampled(plant, controller, outer, xa, settings, K, sigma[:, None] * z)
+    else:  # SNR without feedback of the noise: the run's own output is the noise-free one
+        run = _sampled(plant, controller, outer, xa, settings, K, np.zeros((p, K + 1)))
+        sigma = _sigma(run["y_true"], settings, p)
+    N = run["t"].size
+    return _result(run, sigma, sigma[:, None] * z[:, :N], mode)
+
+
+def _sigma(y_true: np.ndarray, s: _Settings, p: int) -> np.ndarray:
+    if s.noise_std is not None:
+        return s.noise_std
+    if s.noise_snr_db is None:
+        return np.zeros(p)
+    spread = np.std(y_true, axis=1) if y_true.shape[1] else np.zeros(p)
+    if np.any(spread == 0):
+        raise SimulationError(
+            f"noise_snr_db: the noise-free output {np.flatnonzero(spread == 0).tolist()} is constant over the run "
+            "(standard deviation 0), so an SNR defines no noise level; give noise_std= instead")
+    return spread * 10.0 ** (-s.noise_snr_db / 20.0)
+
+
+def _result(run: dict[str, Any], sigma: np.ndarray, noise: np.ndarray, mode: str) -> SimulationResult:
+    return SimulationResult(
+        t=run["t"], x=run["x"], y=run["y_true"] + noise, y_true=run["y_true"], u=run["u"], u_demand=run["u_demand"],
+        v=run["v"], reference=run["reference"], saturated=run["saturated"], status=run["status"],
+        message=run["message"], mode=mode, events=tuple(run.get("events", ())),
+        divergence_time=run.get("divergence_time"), failure_time=run.get("failure_time"),
+        failure_state=run.get("failure_state"), noise_std=sigma,
+    )
+
+
+# ---------------------------------------------------------------------------------------------- sampled
+def _sampled(plant: Plant, controller: Any, outer: Any, x0: np.ndarray, s: _Settings, K: int,
+             noise: np.ndarray) -> dict[str, Any]:
+    """Zero-order-hold loop (single- or multi-rate) over K intervals; ``noise`` (p, K+1) is added to y."""
+    n, m = plant.n, plant.m
+    delta = float(s.sample_time)  # type: ignore[arg-type]
+    ratio = _ratio(s.outer_period, delta, "outer_period/sample_time", "") if outer is not None else 0
+    ctrl = _Stepper(controller, "controller", 3 if outer is not None else 2)
+    out_loop = _Stepper(outer, "outer", 2) if outer is not None else None
+    log_v = _optional_method(controller, "outer") if outer is None and not ctrl.stepping else None
+    log_ref = _optional_method(controller, "reference") or (
+        _optional_method(outer, "reference") if outer is not None else None)
+    X = np.empty((n, K + 1))
+    U = np.empty((m, K + 1))
+    UD = np.empty((m, K + 1))
+    V: list[np.ndarray] = []
+    R: list[np.ndarray] = []
+    kappa = s.kappa
+    state = ctrl.init()
+    ostate = out_loop.init() if out_loop is not None else None
+    plant.reset_step()
+    x = x0.copy()
+    v = np.zeros(0)
+    status, message = SUCCESS, f"reached the end of t_span after {K} sample periods"
+    info: dict[str, Any] = {}
+    bound = s.divergence_bound
+    last = K
+    out_single = plant._out_fn
+    for k in range(K + 1):
+        t = s.t0 + k * delta
+        X[:, k] = x
+        if out_loop is not None:
+            if k % ratio == 0:
+                y = np.asarray(out_single(x), dtype=float).reshape(-1) + noise[:, k]
+                vv, ostate = out_loop(ostate, t, y)
+                v = _as_vector(vv, "outer output v")
+            V.append(v)
+            uu, state = ctrl(state, t, x.copy(), v)
+        else:
+            uu, state = ctrl(state, t, x.copy())
+            if log_v is not None:
+                V.append(_as_vector(log_v(t, x.copy()), "controller.outer(t, x)"))
+        ud = _as_input(uu, m, "controller output u")
+        UD[:, k] = ud
+        u = ud if kappa is None else np.clip(ud, -kappa, kappa)
+        U[:, k] = u
+        if log_ref is not None:
+            R.append(_as_vector(log_ref(t), "reference(t)"))
+        if k == K:
+            break
+        if not np.all(np.isfinite(ud)):
+            status = DIVERGED
+            message = f"controller returned a non-finite input u = {ud} at t = {t:g}, x = {x}"
+            info = {"divergence_time": t, "failure_state": x.copy()}
+            last = k
+            break
+        xn, code, treached, _ = plant.zoh(x, u, delta, rtol=s.rtol, atol=s.atol, substeps=s.substeps,
+                                          max_steps=s.max_substeps)
+        if code != ZOH_OK:
+            tfail = t + treached
+            if code == ZOH_NONFINITE:
+                status = DIVERGED
+                message = f"the state became non-finite near t = {tfail:.9g} (last finite state {xn})"
+                info = {"divergence_time": tfail, "failure_state": xn}
+            else:
+                status = SOLVER_FAILURE
+                why = (f"more than max_substeps = {s.max_substeps} steps in one interval"
+                       if code == ZOH_MAX_STEPS else "step size underflow")
+                message = (f"integration failed at t = {tfail:.9g} ({why}) in the hold interval starting at "
+                           f"t = {t:.9g}; state there {xn}; loosen rtol/atol, raise max_substeps, or check the "
+                           "plant for a finite-time blow-up")
+                info = {"failure_time": tfail, "failure_state": xn}
+            last = k
+            break
+        x = xn
+        if bound != np.inf and np.max(np.abs(x)) > bound:
+            status = DIVERGED
+            tdiv = s.t0 + (k + 1) * delta
+            message = (f"diverged: |x|_inf = {np.max(np.abs(x)):.3g} exceeds divergence_bound = {bound:g} at "
+                       f"t = {tdiv:.9g}")
+            info = {"divergence_time": tdiv, "failure_state": x.copy()}
+            X[:, k + 1] = x
+            U[:, k + 1] = u
+            UD[:, k + 1] = ud
+            if V:
+                V.append(V[-1])
+            if R:
+                R.append(_as_vector(log_ref(tdiv), "reference(t)"))  # type: ignore[misc]
+            last = k + 1
+            break
+    N = last + 1
+    t = s.t0 + delta * np.arange(N)
+    Xs = X[:, :N]
+    sat = np.zeros((m, N), dtype=bool) if kappa is None else np.abs(UD[:, :N]) > kappa[:, None]
+    return {"t": t, "x": Xs, "y_true": plant.output(Xs), "u": U[:, :N], "u_demand": UD[:, :N],
+            "v": _stack(V[:N], N), "reference": _stack(R[:N], N), "saturated": sat, "status": status,
+            "message": message, **info}
+
+
+# ---------------------------------------------------------------------------------------------- continuous
+class _NonFinite(Exception):
+    def __init__(self, t: float, x: np.ndarray) -> None:
+        super().__init__(t)
+        self.t, self.x = t, x
+
+
+def _event(fn: Callable[[float, np.ndarray], float], direction: int) -> Callable[[float, np.ndarray], float]:
+    def ev(t: float, x: np.ndarray) -> float:
+        return fn(t, x)
+
+    ev.terminal = True  # type: ignore[attr-defined]
+    ev.direction = direction  # type: ignore[attr-defined]
+    return ev
+
+
+def _continuous(plant: Plant, controller: Any, x0: np.ndarray, s: _Settings,
+                user_events: list[Callable[[float, np.ndarray], float]]) -> dict[str, Any]:
+    from scipy.integrate import solve_ivp
+
+    from ..symbolic.codegen import NumericFunction
+
+    if not callable(controller):
+        raise DimensionError(f"controller: expected a callable u = controller(t, x), got {type(controller).__name__}")
+    n, m = plant.n, plant.m
+    kappa = s.kappa
+
+    def demand(t: float, x: np.ndarray) -> np.ndarray:
+        return _as_input(controller(t, x), m, "controller output u")
+
+    surfaces: list[Callable[[float, np.ndarray], float]] = list(user_events)
+    sysp = plant.system
+    for expr in switching_surfaces(list(sysp.f) + list(sysp.g)):
+        fn = NumericFunction(expr, sysp.states)
+        surfaces.append(lambda t, x, fn=fn: fn(x))
+    last_dir = [0] * len(surfaces)
+
+    ud0 = demand(s.t0, x0)
+    mode = np.zeros(m, dtype=int)
+    if kappa is not None:
+        mode = np.where(ud0 > kappa, 1, np.where(ud0 < -kappa, -1, 0))
+
+    def make_rhs(md: np.ndarray) -> Callable[[float, np.ndarray], np.ndarray]:
+        held = md * (kappa if kappa is not None else 0.0)
+        free = md == 0
+
+        def rhs(t: float, x: np.ndarray) -> np.ndarray:
+            u = demand(t, x)
+            if kappa is not None and not free.all():
+                u = np.where(free, u, held)
+            dx = plant.rhs(x, u)
+            if not np.all(np.isfinite(dx)):
+                raise _NonFinite(t, x.copy())
+            return dx
+
+        return rhs
+
+    bound = s.divergence_bound
+    ts: list[np.ndarray] = []
+    xs: list[np.ndarray] = []
+    modes: list[np.ndarray] = []
+    evlog: list[SimulationEvent] = []
+    t_cur, x_cur = s.t0, x0.copy()
+    status, message = SUCCESS, "reached the end of t_span"
+    info: dict[str, Any] = {}
+    first = True
+    kw: dict[str, Any] = {"method": s.method, "rtol": s.rtol, "atol": s.atol, "max_step": s.max_step}
+    while True:
+        specs: list[tuple[str, int, Any]] = []  # (kind, index, new value)
+        fns = []
+        if kappa is not None:
+            for j in range(m):
+                up = (lambda t, x, j=j: demand(t, x)[j] - kappa[j])
+                lo = (lambda t, x, j=j: demand(t, x)[j] + kappa[j])
+                if mode[j] == 0:
+                    fns += [_event(up, 1), _event(lo, -1)]
+                    specs += [("saturation_on", j, 1), ("saturation_on", j, -1)]
+                elif mode[j] == 1:
+                    fns.append(_event(up, -1))
+                    specs.append(("saturation_off", j, 0))
+                else:
+                    fns.append(_event(lo, 1))
+                    specs.append(("saturation_off", j, 0))
+        for i, surf in enumerate(surfaces):
+            for d in (1, -1):
+                if last_dir[i] != d:
+                    fns.append(_event(surf, d))
+                    specs.append(("switch", i, d))
+        if bound != np.inf:
+            fns.append(_event(lambda t, x: float(np.max(np.abs(x))) - bound, 1))
+            specs.append(("divergence", 0, None))
+        if s.t_eval is not None:
+            te = s.t_eval[(s.t_eval >= t_cur) if first else (s.t_eval > t_cur)]
+        else:
+            te = None
+        rhs = make_rhs(mode)
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):
+                sol = solve_ivp(rhs, (t_cur, s.tf), x_cur, t_eval=te, events=fns or None, **kw)
+        except _NonFinite as exc:
+            status = DIVERGED
+            message = f"the state derivative became non-finite at t = {exc.t:.9g}, x = {exc.x}"
+            info = {"divergence_time": exc.t, "failure_state": exc.x}
+            # keep the history up to just before the failure
+            try:
+                with np.errstate(over="ignore", invalid="ignore"):
+                    sol = solve_ivp(rhs, (t_cur, t_cur + 0.999 * (exc.t - t_cur)), x_cur,
+                                    t_eval=None if te is None else te[te < exc.t], **kw)
+                ts.append(sol.t if first else sol.t[1:])
+                xs.append(sol.y if first else sol.y[:, 1:])
+                modes.append(np.repeat(mode[:, None], ts[-1].size, axis=1))
+            except _NonFinite:
+                pass
+            break
+        tt, yy = sol.t, sol.y
+        fired = None
+        if sol.status == 1:
+            cands = [(sol.t_events[i][0], i) for i in range(len(fns)) if sol.t_events[i].size]
+            te_ev, idx = min(cands)
+            fired = (te_ev, idx, sol.y_events[idx][0])
+            if te is not None:
+                tt = np.append(tt[tt < te_ev], te_ev)
+                yy = np.column_stack([sol.y[:, :tt.size - 1], fired[2]])
+        if not first and te is None:
+            tt, yy = tt[1:], yy[:, 1:]
+        ts.append(tt)
+        xs.append(yy)
+        modes.append(np.repeat(mode[:, None], tt.size, axis=1))
+        first = False
+        if sol.status == -1:
+            status = SOLVER_FAILURE
+            tfail, xfail = float(sol.t[-1]), sol.y[:, -1].copy()
+            message = (f"solve_ivp failed at t = {tfail:.9g}, x = {xfail}: {sol.message}; loosen rtol/atol, try "
+                       "method='LSODA' or 'Radau' for stiff plants, or check the plant for a finite-time blow-up")
+            info = {"failure_time": tfail, "failure_state": xfail}
+            break
+        if fired is None:
+            break
+        t_ev, idx, x_ev = fired
+        kind, index, new = specs[idx]
+        evlog.append(SimulationEvent(float(t_ev), kind, index, x_ev.copy()))
+        if kind == "divergence":
+            status = DIVERGED
+            message = f"diverged: |x|_inf exceeds divergence_bound = {bound:g} at t = {t_ev:.9g}"
+            info = {"divergence_time": float(t_ev), "failure_state": x_ev.copy()}
+            break
+        if kind == "switch":
+            last_dir[index] = new
+        else:
+            mode = mode.copy()
+            mode[index] = new
+        if len(evlog) > s.max_events:
+            status = SOLVER_FAILURE
+            message = (f"more than max_events = {s.max_events} events (chattering?) by t = {t_ev:.9g}, "
+                       f"x = {x_ev}; raise max_events or smooth the switching")
+            info = {"failure_time": float(t_ev), "failure_state": x_ev.copy()}
+            break
+        t_cur, x_cur = float(t_ev), x_ev.copy()
+        if t_cur >= s.tf:
+            break
+    t = np.concatenate(ts) if ts else np.zeros(0)
+    X = np.concatenate(xs, axis=1) if xs else np.zeros((n, 0))
+    M = np.concatenate(modes, axis=1) if modes else np.zeros((m, 0), dtype=int)
+    N = t.size
+    UD = np.empty((m, N))
+    for k in range(N):
+        UD[:, k] = demand(float(t[k]), X[:, k].copy())
+    U = UD if kappa is None else np.where(M == 0, UD, M * kappa[:, None])
+    log_v = _optional_method(controller, "outer")
+    log_ref = _optional_method(controller, "reference")
+    V = [_as_vector(log_v(float(t[k]), X[:, k].copy()), "controller.outer(t, x)") for k in range(N)] if log_v else []
+    R = [_as_vector(log_ref(float(t[k])), "reference(t)") for k in range(N)] if log_ref else []
+    with np.errstate(over="ignore", invalid="ignore"):
+        Y = plant.output(X)
+    return {"t": t, "x": X, "y_true": Y, "u": U, "u_demand": UD, "v": _stack(V, N), "reference": _stack(R, N),
+            "saturated": M != 0, "status": status, "message": message, "events": evlog, **info}
