@@ -1,0 +1,26 @@
+r"""Feedback linearisation under digital control (sampled-data redesign).
+
+chain.py       exact ZOH model of the integrator chain, the coordinate change
+               :math:`T_r(\delta)`, the redesigned model and discrete pole placement
+correction.py  the corrected feedback :math:`u = u_0 + \delta u_1` from the Lie series of the held flow
+experiment.py  one-step model-matching error orders (emulation, redesign, corrected)
+controller.py  stepping controllers (``init``/``step``/``sample_time``) for the three schemes
+
+References
+----------
+M. Elobaid, "Introduction to feedback linearization under digital control", slides, 2023.
+S. Monaco and D. Normand-Cyrot, "Advanced tools for nonlinear sampled-data systems' analysis
+and control", European Journal of Control 13 (2007) 221-241.
+"""
+
+from .chain import DigitalRedesign as DigitalRedesign
+from .chain import chain_gains as chain_gains
+from .chain import chain_zoh as chain_zoh
+from .chain import coordinate_change as coordinate_change
+from .chain import redesign as redesign
+from .correction import SampledCorrection as SampledCorrection
+from .correction import sampled_correction as sampled_correction
+from .errors import SampledDesignError as SampledDesignError
+from .experiment import MatchingOrders as MatchingOrders
+from .experiment import expected_orders as expected_orders
+from .experiment import matching_error_orders as matching_error_orders

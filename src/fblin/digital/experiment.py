@@ -1,0 +1,191 @@
+r"""One-step model-matching experiment: emulation, redesign and corrected redesign against δ.
+
+From states :math:`x_0` and outer-loop values :math:`v`, the plant is integrated
+over one sample with the held input (``solve_ivp``, DOP853, ``rtol=1e-12``,
+``atol=1e-14``) and the sampled coordinates are compared with a target discrete
+linear model.  For each scheme and each coordinate :math:`i = 1, \dots, r` the
+error is the largest :math:`|\,\cdot\,|` over the states; the log–log slope
+fitted over ``deltas`` is the observed order.  Schemes and the orders the theory
+predicts (:math:`z = \xi` the output coordinates of the normal form):
+
+``"emulation"``
+    :math:`u = u_0` held, :math:`z(k+1)` against the relative-degree-r chain
+    :math:`A_s z + b_s v`, the structure the continuous design intends
+    (:math:`y^{(r)} = v`): order 2 in every coordinate, because
+    :math:`b_d = b_r^\delta \ne b_s` already (:math:`b_{d,1} = \delta^r/r!`) and
+    :math:`A_d \ne A_s` for :math:`r \ge 3` (Elobaid 2023, slide "Even though still
+    linear, the system matrices changed!"; the output coordinate carries
+    :math:`\tfrac{\delta^2}{2}v` for r = 2).
+``"emulation_zoh"``
+    the same trajectory against its own exact sampled model :math:`A_d z + b_d v`:
+    order :math:`r + 2 - i`, the slides' :math:`O(\Delta^2)`.
+``"redesign"``
+    :math:`u = u_0`, :math:`z^\delta = T_r(\delta) z` against :math:`A_s z^\delta + b_s v`:
+    order :math:`r + 2 - i` (slide "Notice that :math:`O(\Delta^2) = (O(\delta^3), O(\delta^2))`").
+``"corrected"``
+    :math:`u = u_0 + \delta u_1`, :math:`\eta = z^\delta + \psi` against
+    :math:`A_s\eta + b_s v`: order :math:`r + 3 - i` (slide "Equivalently;
+    :math:`\eta(k+1) = A_s\eta(k) + b_s v(k) + O(\Delta^3)`"), see
+    :mod:`fblin.digital.correction`.
+
+References
+----------
+M. Elobaid, "Introduction to feedback linearization under digital control", slides, 2023.
+
+S. Monaco and D. Normand-Cyrot, "Advanced tools for nonlinear sampled-data
+systems' analysis and control", European Journal of Control 13 (2007) 221-241.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import DimensionError
+from ..symbolic.feedback import linearizing_feedback
+from ..systems.affine import AffineSystem
+from ._plant import held_step, plant_rhs
+from .chain import check_sample_time, redesign
+from .correction import sampled_correction
+
+__all__ = ["SCHEMES", "MatchingOrders", "expected_orders", "matching_error_orders"]
+
+#: The schemes compared by :func:`matching_error_orders`.
+SCHEMES: tuple[str, ...] = ("emulation", "emulation_zoh", "redesign", "corrected")
+
+
+def expected_orders(scheme: str, r: int) -> np.ndarray:
+    r"""The theoretical one-step error order of each coordinate (see the module docstring).
+
+    Examples
+    --------
+    >>> expected_orders("redesign", 2), expected_orders("corrected", 2)
+    (array([3, 2]), array([4, 3]))
+    """
+    i = np.arange(1, r + 1)
+    if scheme == "emulation":
+        return np.full(r, 2)
+    if scheme in ("emulation_zoh", "redesign"):
+        return r + 2 - i
+    if scheme == "corrected":
+        return r + 3 - i
+    raise DimensionError(f"scheme: expected one of {list(SCHEMES)}, got {scheme!r}")
+
+
+@dataclass(frozen=True)
+class MatchingOrders:
+    r"""Result of :func:`matching_error_orders`.
+
+    Attributes
+    ----------
+    deltas : ndarray, shape (D,)
+    errors : mapping scheme -> ndarray, shape (D, r)
+        Largest one-step error of each coordinate over the states.
+    slopes : mapping scheme -> ndarray, shape (r,)
+        Fitted log–log slopes (``np.polyfit`` of :math:`\log e` on :math:`\log\delta`).
+    expected : mapping scheme -> ndarray, shape (r,)
+        The theoretical orders (:func:`expected_orders`).
+    success : bool
+        True when every integration succeeded and every error is positive and finite.
+    message : str
+    """
+
+    deltas: np.ndarray
+    errors: Mapping[str, np.ndarray]
+    slopes: Mapping[str, np.ndarray]
+    expected: Mapping[str, np.ndarray]
+    success: bool
+    message: str
+
+    def max_deviation(self) -> float:
+        """Largest :math:`|\\text{slope} - \\text{expected}|` over schemes and coordinates."""
+        return float(max(np.max(np.abs(self.slopes[k] - self.expected[k])) for k in self.slopes))
+
+
+def _default_states(n: int) -> np.ndarray:
+    k = np.arange(4)[:, None]
+    i = np.arange(n)[None, :]
+    return 0.5 * np.sin(1.0 + 1.7 * k + 2.3 * i)
+
+
+def matching_error_orders(system: AffineSystem, deltas: Any, *, states: Any = None, v: Any = None,
+                          rtol: float = 1e-12, atol: float = 1e-14) -> MatchingOrders:
+    r"""Measure the one-step model-matching error of the digital schemes against δ and fit the orders.
+
+    Parameters
+    ----------
+    system : AffineSystem
+        SISO, with a normal form written in z (see :func:`sampled_correction`).
+    deltas : sequence of float
+        Sample times > 0 (at least two), in the range where the asymptotics hold
+        (e.g. ``np.geomspace(3e-3, 1e-1, 6)`` for the prelude system).
+    states : array, shape (B, n), optional
+        Initial states (default: four fixed points of size ~0.5).
+    v : float or array of shape (B,), optional
+        Outer-loop input at each state (default ``1.0 - 0.4 k``, nonzero).
+    rtol, atol : float
+        Tolerances of ``solve_ivp`` (DOP853).
+
+    Returns
+    -------
+    MatchingOrders
+
+    Raises
+    ------
+    DimensionError
+        For wrong shapes or fewer than two sample times.
+    SampledDesignError
+        For a non-positive sample time.
+
+    References
+    ----------
+    Elobaid (2023), slides on :math:`O(\Delta^2)` and :math:`O(\Delta^3)`; Monaco & Normand-Cyrot (2007).
+    """
+    d = np.asarray(deltas, dtype=float).reshape(-1)
+    if d.size < 2:
+        raise DimensionError(f"deltas: at least two sample times are needed to fit a slope, got {d.size}")
+    for val in d:
+        check_sample_time(float(val), where="deltas")
+    x0s = _default_states(system.n) if states is None else np.asarray(states, dtype=float)
+    if x0s.ndim != 2 or x0s.shape[1] != system.n:
+        raise DimensionError(f"states: expected shape (B, {system.n}), got {x0s.shape}")
+    B = x0s.shape[0]
+    vs = 1.0 - 0.4 * np.arange(B) if v is None else np.broadcast_to(np.asarray(v, dtype=float), (B,))
+    if vs.shape != (B,):
+        raise DimensionError(f"v: expected a number or shape ({B},), got {np.shape(v)}")
+    corr = sampled_correction(system)
+    r = corr.r
+    u0_fn = linearizing_feedback(system).u
+    rhs = plant_rhs(system)
+    errors = {k: np.zeros((d.size, r)) for k in SCHEMES}
+    for a, delta in enumerate(d):
+        rd = redesign(r, float(delta))
+        for x0, vv in zip(x0s, vs):
+            z0 = corr.coordinates(x0)
+            u0 = float(u0_fn(x0, vv))
+            z1 = corr.coordinates(held_step(rhs, x0, u0, delta, rtol=rtol, atol=atol))
+            u_c = u0 + delta * corr.correction(z0, vv)
+            zc = corr.coordinates(held_step(rhs, x0, u_c, delta, rtol=rtol, atol=atol))
+            xi0, xi1 = z0[:r], z1[:r]
+            zd0, zd1 = rd.T @ xi0, rd.T @ xi1
+            eta0, eta1 = corr.eta(z0, vv, delta), corr.eta(zc, vv, delta)
+            e = {
+                "emulation": xi1 - (rd.A_s @ xi0 + rd.b_s * vv),
+                "emulation_zoh": xi1 - (rd.A_d @ xi0 + rd.b_d * vv),
+                "redesign": zd1 - (rd.A_s @ zd0 + rd.b_s * vv),
+                "corrected": eta1 - (rd.A_s @ eta0 + rd.b_s * vv),
+            }
+            for k in SCHEMES:
+                errors[k][a] = np.maximum(errors[k][a], np.abs(e[k]))
+    ok = all(np.all(np.isfinite(e) & (e > 0)) for e in errors.values())
+    logd = np.log(d)
+    slopes = {
+        k: np.array([np.polyfit(logd, np.log(np.maximum(errors[k][:, i], 1e-300)), 1)[0] for i in range(r)])
+        for k in SCHEMES
+    }
+    expected = {k: expected_orders(k, r) for k in SCHEMES}
+    msg = "ok" if ok else "some errors are zero or not finite (a coordinate is matched exactly or the run failed)"
+    return MatchingOrders(d, errors, slopes, expected, ok, msg)
