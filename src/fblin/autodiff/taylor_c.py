@@ -3,11 +3,26 @@ r"""C source for Taylor propagation of :math:`\dot x = f(x)` with tangents, for 
 The generated code is straight-line over the operations of a :class:`~fblin.autodiff.tape.Tape`
 (after CSE) inside a loop over the Taylor order ``k``; the convolutions are
 small inline loops.  The formulas are those of :mod:`fblin.autodiff.taylor_rules`
-(Griewank & Walther, *Evaluating Derivatives*, 2nd ed., ch. 13).
+(Griewank & Walther, *Evaluating Derivatives*, 2nd ed., ch. 13).  Each
+coefficient is computed once (``O(K^2)`` per nonlinear operation), and two
+static analyses of the tape skip work whose result is known or unused:
+
+* *upper bounds* (:func:`_order_deficits`): a slot ``d`` steps of ``f`` away
+  from ``h`` is needed to order ``K - d`` only (its value) and ``KT - d`` (its
+  tangent); higher coefficients are neither computed nor read;
+* *lower bounds* (:func:`_tangent_valuations`): with structural zeros in ``g``
+  the tangent series of a slot starts at a higher order (for the mass chain,
+  order ``~2i`` at mass ``i``: the relative degree), and the convolutions skip
+  the terms that are identically zero.
+
+For the mass chain (N = 10) they halve the time of ``fb_feedback``.  Both are
+exact in finite arithmetic except that a skipped ``0 * v`` term is not added,
+so results differ from the full sums only in the order of the additions (and
+for non-finite ``v``, where ``0 * inf`` would have given NaN).
 
 Entry points of the library (``KP = K + 1``; arrays row-major)::
 
-    int fb_lie_batch(B, X[B*n], K, KT, LF[B*p*KP], LT[B*p*m*(KT+1)])   tangents seeded with g(x)
+    int fb_lie_batch(B, X[B*n], K, KT, LF[B*p*KP], LT[B*p*m*(KT+1)])   tangents seeded with g(x); KT <= K
     int fb_shadow_batch(B, X, K, KT, LF, LS)                  magnitude shadows of the tangents
     void fb_g(x[n], g[n*m]), fb_g_batch(B, X, G)
     long fb_feedback(B, X[B*n], V, vstride, r[p], U[B*m])    u = D^{-1}(v - b)
@@ -24,7 +39,7 @@ import math
 import sympy as sp
 
 from .cexpr import emit_body
-from .tape import Op, Tape
+from .tape import PAIRED_OPS, Op, Tape
 
 __all__ = ["emit_taylor_source"]
 
@@ -62,6 +77,91 @@ def _num(x: float) -> str:
         return repr(float(x))
     return "(0.0/0.0)" if math.isnan(x) else ("(1.0/0.0)" if x > 0 else "(-1.0/0.0)")
 
+#: "never" in the static order tables (an order no propagation reaches)
+_INF = 1 << 20
+
+
+def _op_slots(op: Op) -> tuple[int, ...]:
+    return (op.out, op.out + 1) if op.kind in PAIRED_OPS else (op.out,)
+
+
+def _tangent_valuations(tape: Tape, seeded: list[bool]) -> list[int]:
+    """Per slot, the lowest Taylor order whose tangent can be non-zero (``_INF``: never).
+
+    Structural: a state whose seed (column of ``g``) is identically zero starts
+    with a zero tangent, a state's coefficient ``k + 1`` comes from coefficient
+    ``k`` of its ``f``-entry, and an operation's tangent series starts no lower
+    than those of its arguments (the values have valuation 0).  Found as a
+    fixed point (Bellman-Ford; the weights are 0 and 1).  For the mass chain,
+    the tangent of mass ``i`` starts at order ``~2i``: the relative degree.
+    """
+    n = tape.n_states
+    lo = [0 if seeded[i] else _INF for i in range(n)] + [_INF] * (tape.n_slots - n)
+    fout = tape.outputs[:n]
+    changed = True
+    while changed:
+        changed = False
+        for op in tape.ops:
+            v = min(lo[a] for a in op.args)
+            for c in _op_slots(op):
+                if v < lo[c]:
+                    lo[c], changed = v, True
+        for i, ref in enumerate(fout):
+            if not ref.is_const and lo[ref.slot] + 1 < lo[i]:
+                lo[i], changed = lo[ref.slot] + 1, True
+    return lo
+
+
+def _order_deficits(tape: Tape) -> tuple[list[int], list[int], list[int]]:
+    """Static tables ``(aV, bV, bT)`` giving the highest orders each slot needs.
+
+    With ``K`` (orders of the values of ``h``) and ``KT`` (orders of its
+    tangents), slot ``s`` needs its value coefficients up to
+    ``max(K - aV[s], KT - bV[s])`` and its tangent coefficients up to
+    ``KT - bT[s]``: coefficient ``k`` of a result reads coefficients ``<= k``
+    of the series it depends on, and coefficient ``k + 1`` of a state reads
+    coefficient ``k`` of its ``f``-entry, so a slot ``d`` steps of ``f`` away
+    from ``h`` is needed to order ``K - d`` only.  Shortest distances on the
+    reversed dependency graph (nodes ``(slot, value|tangent)``, weights 0/1).
+    """
+    n, ns = tape.n_states, tape.n_slots
+    # edges[node] = [(node2, w)]: needing node to order u needs node2 to order u - w; node = 2*slot + is_tangent
+    edges: list[list[tuple[int, int]]] = [[] for _ in range(2 * ns)]
+    for s in range(ns):
+        edges[2 * s + 1].append((2 * s, 0))
+    for op in tape.ops:
+        outs = _op_slots(op)
+        for c in outs:
+            for a in (*op.args, *outs):
+                edges[2 * c].append((2 * a, 0))
+                edges[2 * c + 1].append((2 * a, 0))
+                edges[2 * c + 1].append((2 * a + 1, 0))
+    for i, ref in enumerate(tape.outputs[:n]):
+        if not ref.is_const:
+            edges[2 * i].append((2 * ref.slot, 1))
+            edges[2 * i + 1].append((2 * ref.slot + 1, 1))
+    hslots = [ref.slot for ref in tape.outputs[n:] if not ref.is_const]
+
+    def dist(sources: list[int]) -> list[int]:
+        d = [_INF] * (2 * ns)
+        front: list[int] = []
+        for src in sources:
+            d[src] = 0
+            front.append(src)
+        while front:  # Bellman-Ford by rounds (small graphs, weights 0/1)
+            nxt = []
+            for u in front:
+                for v, w in edges[u]:
+                    if d[u] + w < d[v]:
+                        d[v] = d[u] + w
+                        nxt.append(v)
+            front = nxt
+        return d
+
+    dv = dist([2 * s for s in hslots])
+    dt = dist([2 * s + 1 for s in hslots])
+    return [dv[2 * s] for s in range(ns)], [dt[2 * s] for s in range(ns)], [dt[2 * s + 1] for s in range(ns)]
+
 
 def _value_code(op: Op) -> str:
     c, a = op.out, op.args[0]
@@ -98,54 +198,122 @@ def _value_code(op: Op) -> str:
     raise ValueError(f"unknown tape operation {k!r}")  # pragma: no cover
 
 
-def _tangent_code(op: Op, shadow: bool) -> str:
-    """Tangent rule; with ``shadow`` on absolute values (``A``) with every ``-`` made ``+``."""
+def _tangent_code(op: Op, shadow: bool, lo: list[int]) -> str:
+    """Tangent rule; with ``shadow`` on absolute values (``A``) with every ``-`` made ``+``.
+
+    ``lo[s]`` is the valuation of the tangent of slot ``s`` (see
+    :func:`_tangent_valuations`): the convolutions skip the terms that are
+    structurally zero; below the valuation every sum is empty and the rule
+    stores 0.
+    """
     c, a = op.out, op.args[0]
     b = op.args[-1]
     k = op.kind
     m = "+" if shadow else "-"
     V = "A" if shadow else "V"
     q = [_num(abs(x) if shadow else x) for x in op.coef]
+
+    def tv(t: int, v: str, lo_j: int = 0) -> str:
+        """sum_{j >= lo_j} v_j T(t)_{k-j}, over the j where T(t)_{k-j} can be non-zero"""
+        return "0.0" if lo[t] >= _INF else f"conv({v}, T({t}), {lo_j}, k - {lo[t]}, k)"
+
+    def vt(t: int, v: str) -> str:
+        """sum_j T(t)_j v_{k-j}"""
+        return "0.0" if lo[t] >= _INF else f"conv(T({t}), {v}, {lo[t]}, k, k)"
+
     if k == "axpby":
-        return f"T({c})[k] = {q[0]} * T({a})[k] + {q[1]} * T({b})[k];"
-    if k == "affine":
-        return f"T({c})[k] = {q[0]} * T({a})[k];"
-    if k == "mul":
-        return f"T({c})[k] = conv(T({a}), {V}({b}), 0, k, k) + conv({V}({a}), T({b}), 0, k, k);"
-    if k == "sqr":
-        return f"T({c})[k] = 2.0 * conv({V}({a}), T({a}), 0, k, k);"
-    if k in ("div", "rdiv"):
+        body = f"T({c})[k] = {q[0]} * T({a})[k] + {q[1]} * T({b})[k];"
+    elif k == "affine":
+        body = f"T({c})[k] = {q[0]} * T({a})[k];"
+    elif k == "mul":
+        body = f"T({c})[k] = {vt(a, f'{V}({b})')} + {tv(b, f'{V}({a})')};"
+    elif k == "sqr":
+        body = f"T({c})[k] = 2.0 * {tv(a, f'{V}({a})')};"
+    elif k in ("div", "rdiv"):
         top = f"T({a})[k]" if k == "div" else "0.0"
-        return (f"T({c})[k] = ({top} {m} conv({V}({c}), T({b}), 0, k, k) "
-                f"{m} conv({V}({b}), T({c}), 1, k, k)) / {V}({b})[0];")
-    if k == "exp":
-        return f"T({c})[k] = conv({V}({c}), T({a}), 0, k, k);"
-    if k == "log":
-        return f"T({c})[k] = (T({a})[k] {m} conv({V}({a}), T({c}), 1, k, k)) / {V}({a})[0];"
-    if k == "sqrt":
-        return f"T({c})[k] = (0.5 * T({a})[k] {m} conv({V}({c}), T({c}), 1, k, k)) / {V}({c})[0];"
-    if k == "powr":
-        return (f"T({c})[k] = ({q[0]} * conv({V}({c}), T({a}), 0, k, k) "
-                f"{m} conv({V}({a}), T({c}), 1, k, k)) / {V}({a})[0];")
-    if k == "sincos":
-        return (f"T({c})[k] = conv({V}({c + 1}), T({a}), 0, k, k); "
-                f"T({c + 1})[k] = {'' if shadow else '-'}conv({V}({c}), T({a}), 0, k, k);")
-    if k == "tanh":
-        return f"T({c})[k] = conv({V}({c + 1}), T({a}), 0, k, k);"
-    raise ValueError(f"unknown tape operation {k!r}")  # pragma: no cover
+        body = (f"T({c})[k] = ({top} {m} {tv(b, f'{V}({c})')} "
+                f"{m} {tv(c, f'{V}({b})', 1)}) / {V}({b})[0];")
+    elif k == "exp":
+        body = f"T({c})[k] = {tv(a, f'{V}({c})')};"
+    elif k == "log":
+        body = f"T({c})[k] = (T({a})[k] {m} {tv(c, f'{V}({a})', 1)}) / {V}({a})[0];"
+    elif k == "sqrt":
+        body = f"T({c})[k] = (0.5 * T({a})[k] {m} {tv(c, f'{V}({c})', 1)}) / {V}({c})[0];"
+    elif k == "powr":
+        body = (f"T({c})[k] = ({q[0]} * {tv(a, f'{V}({c})')} "
+                f"{m} {tv(c, f'{V}({a})', 1)}) / {V}({a})[0];")
+    elif k == "sincos":
+        body = (f"T({c})[k] = {tv(a, f'{V}({c + 1})')}; "
+                f"T({c + 1})[k] = {'' if shadow else '-'}{tv(a, f'{V}({c})')};")
+    elif k == "tanh":
+        body = f"T({c})[k] = {tv(a, f'{V}({c + 1})')};"
+    else:  # pragma: no cover
+        raise ValueError(f"unknown tape operation {k!r}")
+    if all(lo[s] >= _INF for s in _op_slots(op)):
+        return " ".join(f"T({s})[k] = 0.0;" for s in _op_slots(op))
+    return body
 
 
-def _kernel(name: str, tape: Tape, shadow: bool) -> str:
+def _guarded(items: list[tuple[list[str], str]], ind: str) -> list[str]:
+    """Lines of code, consecutive ones with the same condition under one ``if``."""
+    out: list[str] = []
+    i = 0
+    while i < len(items):
+        j = i
+        while j < len(items) and items[j][0] == items[i][0]:
+            j += 1
+        cond, block = items[i][0], [code for _, code in items[i:j]]
+        if not cond:
+            out += [ind + code for code in block]
+        elif "0" not in cond:
+            out += [f"{ind}if ({' || '.join(cond)}) {{"] + [ind + "    " + code for code in block] + [ind + "}"]
+        i = j
+    return out
+
+
+def _guard(cond: list[str], code: str) -> str:
+    """One statement under ``cond`` (an empty condition: always; ``["0"]``: never)."""
+    if not cond:
+        return code
+    if "0" in cond:
+        return "/* never needed */"
+    return f"if ({' || '.join(cond)}) {{ {code} }}"
+
+
+def _value_cond(s: int, dvv: list[int], dtv: list[int]) -> list[str]:
+    """Condition (``rv = K - k``, ``rt = KT - k``) for coefficient ``k`` of the value of slot ``s`` to be needed."""
+    if dvv[s] == 0:
+        return []
+    cond = [f"rv >= {dvv[s]}"] if dvv[s] < _INF else []
+    if dtv[s] < dvv[s]:  # else implied, as KT <= K
+        cond.append(f"rt >= {dtv[s]}")
+    return cond or ["0"]
+
+
+def _tangent_cond(s: int, dtt: list[int]) -> list[str]:
+    """Condition for coefficient ``k <= KT`` of the tangent of slot ``s`` to be needed."""
+    if dtt[s] == 0:
+        return []
+    return [f"rt >= {dtt[s]}"] if dtt[s] < _INF else ["0"]
+
+
+def _kernel(name: str, tape: Tape, shadow: bool, lo: list[int]) -> str:
     """``static void name(x, seed, K, KT, lf, lt, w)`` with ``M`` tangent directions.
 
-    With ``shadow`` the tangents are the magnitude shadows (absolute values
-    ``A`` of the coefficients, additions only; pass ``|seed|``).
+    Coefficient ``k`` of a value or a tangent is computed only if it is needed
+    (:func:`_order_deficits`; the guards compare the static deficits with the
+    remaining orders ``rv = K - k`` and ``rt = KT - k``, as literals, which
+    keeps the compile time low); higher coefficients are neither computed
+    nor read.  With ``shadow`` the tangents are the magnitude shadows
+    (absolute values ``A`` of the coefficients, additions only; pass
+    ``|seed|``).
     """
+    if shadow:  # used for the relative degree only (K = KT = n - 1): no guards, less code to compile
+        dvv = dtv = dtt = [0] * tape.n_slots
+    else:
+        dvv, dtv, dtt = _order_deficits(tape)
     n = tape.n_states
     fout, hout = tape.outputs[:n], tape.outputs[n:]
-    h_cone = tape.cone(range(n, len(tape.outputs)))
-    h_ops = [op for i, op in enumerate(tape.ops) if i in h_cone]
-    f_ops = [op for i, op in enumerate(tape.ops) if i not in h_cone]
     ind = "        "
     lines = [
         f"static void {name}(const double *x, const double *seed, int K, int KT, double *lf, double *lt, double *w)",
@@ -162,25 +330,25 @@ def _kernel(name: str, tape: Tape, shadow: bool) -> str:
         "        for (int d = 0; d < NT; ++d) T(i)[0] = seed[i * NT + d];",
         "    }",
         "    for (int k = 0; k <= K; ++k) {",
+        "        const int rv = K - k, rt = KT - k;",
+        "        (void)rv; (void)rt;",
     ]
-    lines += [ind + _value_code(op) for op in h_ops]
-    if f_ops:
-        lines += ["        if (k < K) {"] + [ind + "    " + _value_code(op) for op in f_ops] + ["        }"]
+    lines += _guarded([(_value_cond(op.out, dvv, dtv), _value_code(op)) for op in tape.ops], ind)
     if shadow:
-        lines += [f"        for (int i = 0; i < NS; ++i) A(i)[k] = fabs(V(i)[k]);"]
+        lines += ["        for (int i = 0; i < NS; ++i) A(i)[k] = fabs(V(i)[k]);"]
     lines += ["        if (k <= KT) for (int d = 0; d < NT; ++d) {"]
-    lines += [ind + "    " + _tangent_code(op, shadow) for op in h_ops]
-    if f_ops:
-        lines += [ind + "    if (k < KT) {"] + [ind + "        " + _tangent_code(op, shadow) for op in f_ops]
-        lines += [ind + "    }"]
+    lines += _guarded([(_tangent_cond(op.out, dtt), _tangent_code(op, shadow, lo)) for op in tape.ops], ind + "    ")
     lines += ["        }", "        if (k < K) {"]
     for i, ref in enumerate(fout):
         src = f"(k == 0 ? {_num(ref.value)} : 0.0)" if ref.is_const else f"V({ref.slot})[k] / (k + 1)"
-        lines.append(f"{ind}    V({i})[k + 1] = {src};")
+        # coefficient k + 1 is needed if rv - 1 >= dvv or rt - 1 >= dtv
+        cond = [c.replace(">=", "> ") for c in _value_cond(i, dvv, dtv)] or ["rv > 0"]
+        lines.append(f"{ind}    {_guard(cond, f'V({i})[k + 1] = {src};')}")
     lines.append(f"{ind}    if (k < KT) for (int d = 0; d < NT; ++d) {{")
     for i, ref in enumerate(fout):
         src = "0.0" if ref.is_const else f"T({ref.slot})[k] / (k + 1)"
-        lines.append(f"{ind}        T({i})[k + 1] = {src};")
+        cond = [c.replace(">=", "> ") for c in _tangent_cond(i, dtt)]
+        lines.append(f"{ind}        {_guard(cond, f'T({i})[k + 1] = {src};')}")
     lines += [f"{ind}    }}", "        }", "    }"]
     # outputs, scaled by k!
     lines += ["    double fact = 1.0;", "    for (int k = 0; k <= K; ++k) {", "        if (k > 0) fact *= k;"]
@@ -197,12 +365,20 @@ def _kernel(name: str, tape: Tape, shadow: bool) -> str:
 
 _ENTRIES = r"""
 #define WORK(K) ((size_t)NS * (size_t)((K) + 1) * (size_t)(2 + 2 * M))
+/* tests define FB_POISON: the work space starts as NaN, so a read of a coefficient that the
+   order bounds skipped would show in the results */
+#ifdef FB_POISON
+#define POISON(w, K) for (size_t i_ = 0; i_ < WORK(K); ++i_) (w)[i_] = NAN
+#else
+#define POISON(w, K) ((void)0)
+#endif
 
 int fb_lie_batch(long B, const double *X, int K, int KT, double *LF, double *LT)
 {
     double g[N * M];
     double *w = malloc(WORK(K) * sizeof(double));
     if (!w) return -1;
+    POISON(w, K);
     for (long b = 0; b < B; ++b) {
         fb_g(X + b * N, g);
         kern_g(X + b * N, g, K, KT, LF + b * P * (K + 1), LT + b * P * M * (KT + 1), w);
@@ -216,6 +392,7 @@ int fb_shadow_batch(long B, const double *X, int K, int KT, double *LF, double *
     double g[N * M];
     double *w = malloc(WORK(K) * sizeof(double));
     if (!w) return -1;
+    POISON(w, K);
     for (long b = 0; b < B; ++b) {
         fb_g(X + b * N, g);
         for (int i = 0; i < N * M; ++i) g[i] = fabs(g[i]);
@@ -262,6 +439,7 @@ long fb_feedback(long B, const double *X, const double *Vin, long vstride, const
     if (K > RMAX) return -2;
     double *w = malloc(WORK(K) * sizeof(double));
     if (!w) return -1;
+    POISON(w, K);
     long status = 0;
     for (long b = 0; b < B && !status; ++b) {
         const double *x = X + b * N, *v = Vin + b * vstride;
@@ -304,6 +482,9 @@ def emit_taylor_source(tape: Tape, g: sp.MatrixBase, states: tuple[sp.Symbol, ..
         f"#define N {n}\n#define M {m}\n#define P {p}\n#define NS {tape.n_slots}\n#define RMAX {n}\n"
     )
     gbody = emit_body("gbody", list(g), [states])
+    # structural zeros of g (exact 0 entries) give zero seeds: their tangents start later
+    seeded = [any(g[i, j] != 0 for j in range(m)) for i in range(n)]
+    lo = _tangent_valuations(tape, seeded)
     parts = [
         _PRELUDE,
         header,
@@ -311,8 +492,8 @@ def emit_taylor_source(tape: Tape, g: sp.MatrixBase, states: tuple[sp.Symbol, ..
         "void fb_g(const double *x, double *g) { gbody(x, g); }\n"
         "void fb_g_batch(long B, const double *X, double *G)\n"
         "{ for (long b = 0; b < B; ++b) gbody(X + b * N, G + b * N * M); }\n",
-        _kernel("kern_g", tape, False),
-        _kernel("kern_s", tape, True),
+        _kernel("kern_g", tape, False, lo),
+        _kernel("kern_s", tape, True, lo),
         _ENTRIES,
     ]
     return "\n".join(parts)
