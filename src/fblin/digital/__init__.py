@@ -24,3 +24,6 @@ from .errors import SampledDesignError as SampledDesignError
 from .experiment import MatchingOrders as MatchingOrders
 from .experiment import expected_orders as expected_orders
 from .experiment import matching_error_orders as matching_error_orders
+from .controller import ControllerState as ControllerState
+from .controller import DigitalTrackingController as DigitalTrackingController
+from .controller import reference_from_expr as reference_from_expr

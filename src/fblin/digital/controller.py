@@ -1,0 +1,192 @@
+r"""Stepping digital tracking controllers: emulation, redesign and corrected redesign.
+
+Every controller follows the explicit-state protocol of fblin (DESIGN §2)::
+
+    state = ctrl.init()
+    u, state = ctrl.step(state, t, x)     # at t = t_k; u is held over [t_k, t_k + ctrl.sample_time)
+
+so that a sampled-data simulation engine can detect it by ``init``/``step``/``sample_time``.
+The reference is a callable ``t -> (y_d, y_d', ..., y_d^{(r)})`` (see
+:func:`reference_from_expr`); :math:`\xi_d = (y_d, \dots, y_d^{(r-1)})`.
+With :math:`\xi = (h, L_f h, \dots, L_f^{r-1}h)(x_k)` and the linearising law
+:math:`u_0(x, v) = (v - L_f^r h)/(L_gL_f^{r-1}h)`:
+
+``"emulation"``
+    the continuous outer loop :math:`v = y_d^{(r)} - K_c(\xi - \xi_d)` held, with
+    :math:`K_c` placing the continuous poles :math:`\mu_i = \ln(p_i)/\delta` (the
+    poles whose exact sampling is the requested :math:`p_i`); :math:`u = u_0`.
+``"redesign"``
+    the discrete outer loop on :math:`z^\delta = T_r(\delta)\xi` (Elobaid 2023, slide
+    "Leaving the input-output linearizing feedback unchanged and only adding a
+    coordinates change and redesigning v"):
+    :math:`v = v_{ff} - K_d(T\xi - T\xi_d)`, :math:`K_d` = :func:`chain_gains`,
+    :math:`v_{ff} = (y_d^{(r-1)}(t_k + \delta) - y_d^{(r-1)}(t_k))/\delta` (the last row
+    of :math:`T_r` is :math:`e_r^\top`, so this makes :math:`z^\delta_{d,r}` a
+    trajectory of :math:`A_s, b_s`); :math:`u = u_0`.
+``"corrected"``
+    the same :math:`v`, and :math:`u = u_0 + \delta u_1(z, v)`
+    (:mod:`fblin.digital.correction`).  The feedback uses :math:`z^\delta` rather
+    than :math:`\eta = z^\delta + \psi(z, v)` (which depends on :math:`v` itself);
+    :math:`K_d\psi = O(\delta^2)` enters the state as :math:`O(\delta^3)`, the order of
+    the corrected residual.
+
+References
+----------
+M. Elobaid, "Introduction to feedback linearization under digital control", slides, 2023.
+
+S. Monaco and D. Normand-Cyrot, "Advanced tools for nonlinear sampled-data
+systems' analysis and control", European Journal of Control 13 (2007) 221-241.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import sympy as sp
+
+from ..exceptions import DimensionError
+from ..symbolic.feedback import linearizing_feedback
+from ..symbolic.relative_degree import output_chain
+from ..systems.affine import AffineSystem
+from .chain import _check_poles, chain_gains, check_sample_time, redesign
+from .correction import sampled_correction
+
+__all__ = ["CONTROLLER_SCHEMES", "ControllerState", "DigitalTrackingController", "reference_from_expr"]
+
+#: Schemes of :class:`DigitalTrackingController`.
+CONTROLLER_SCHEMES: tuple[str, ...] = ("emulation", "redesign", "corrected")
+
+
+def reference_from_expr(expr: Any, t: sp.Symbol, order: int) -> Callable[[float], np.ndarray]:
+    r"""A reference ``t -> (y_d(t), y_d'(t), ..., y_d^{(order)}(t))`` from a SymPy expression in ``t``.
+
+    Examples
+    --------
+    >>> t = sp.Symbol("t")
+    >>> reference_from_expr(sp.sin(t), t, 2)(0.0)
+    array([ 0.,  1., -0.])
+    """
+    e = sp.sympify(expr)
+    extra = e.free_symbols - {t}
+    if extra:
+        raise DimensionError(f"expr: the reference may depend on {t} only, it also has {sorted(map(str, extra))}")
+    derivs = [e]
+    for _ in range(int(order)):
+        derivs.append(sp.diff(derivs[-1], t))
+    fn = sp.lambdify([t], derivs, modules="numpy")
+    return lambda tt: np.array(fn(float(tt)), dtype=float)
+
+
+@dataclass(frozen=True)
+class ControllerState:
+    """State of a :class:`DigitalTrackingController`: the sample index and the last ``u``, ``v``."""
+
+    k: int = 0
+    u: float = 0.0
+    v: float = 0.0
+
+
+@dataclass(frozen=True, eq=False)
+class DigitalTrackingController:
+    r"""A digital output-tracking controller for a SISO input-affine system (see the module docstring).
+
+    Parameters
+    ----------
+    system : AffineSystem
+        SISO, relative degree r (normal form in z needed for ``"corrected"``).
+    sample_time : float
+        :math:`\delta > 0`.
+    poles : sequence of r complex
+        Discrete-time closed-loop poles of the tracking error, strictly inside the unit circle.
+    reference : callable
+        ``t -> array`` of at least ``r + 1`` values :math:`(y_d, \dots, y_d^{(r)})`.
+    scheme : {"emulation", "redesign", "corrected"}
+
+    Raises
+    ------
+    SampledDesignError
+        For ``sample_time <= 0`` or poles with :math:`|p| \ge 1`.
+    DimensionError
+        For an unknown scheme, a wrong number of poles, a non-SISO system, or (at
+        ``step``) a reference or state of the wrong length.
+
+    Examples
+    --------
+    >>> import fblin
+    >>> t = sp.Symbol("t")
+    >>> ctrl = DigitalTrackingController(fblin.load_model("elobaid_prelude"), 0.1, [0.8, 0.8],
+    ...                                  reference_from_expr(0.5 * sp.sin(t), t, 2), scheme="redesign")
+    >>> state = ctrl.init()
+    >>> u, state = ctrl.step(state, 0.0, [0.0, 0.0])
+    >>> state.k, round(u, 6)
+    (1, -1.124979)
+    """
+
+    system: AffineSystem
+    sample_time: float
+    poles: Sequence[complex]
+    reference: Callable[[float], Any]
+    scheme: str = "redesign"
+    r: int = field(init=False)
+    gains: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        if self.scheme not in CONTROLLER_SCHEMES:
+            raise DimensionError(f"scheme: expected one of {list(CONTROLLER_SCHEMES)}, got {self.scheme!r}")
+        if not self.system.is_siso:
+            raise DimensionError(
+                f"system: digital tracking is implemented for SISO systems; this one has m = {self.system.m}, "
+                f"p = {self.system.p}"
+            )
+        delta = float(check_sample_time(self.sample_time, where="sample_time"))
+        fb = linearizing_feedback(self.system)
+        r = int(fb.relative_degree[0])
+        p = _check_poles(self.poles, r)
+        if self.scheme == "emulation":
+            gains = np.real(np.poly(np.log(p) / delta))[1:][::-1].copy()
+        else:
+            gains = chain_gains(r, delta, p)
+        chain = output_chain(self.system, 0)
+        object.__setattr__(self, "sample_time", delta)
+        object.__setattr__(self, "poles", tuple(complex(q) for q in p))
+        object.__setattr__(self, "r", r)
+        object.__setattr__(self, "gains", gains)
+        object.__setattr__(self, "_u0", fb.u)
+        object.__setattr__(self, "_xi", self.system.function(sp.ImmutableMatrix(chain.lie[:r]), label="xi"))
+        object.__setattr__(self, "_T", redesign(r, delta).T)
+        object.__setattr__(self, "_corr", sampled_correction(self.system) if self.scheme == "corrected" else None)
+
+    def init(self) -> ControllerState:
+        """The initial controller state (sample index 0)."""
+        return ControllerState()
+
+    def _ref(self, t: float) -> np.ndarray:
+        ref = np.asarray(self.reference(t), dtype=float).reshape(-1)
+        if ref.size < self.r + 1:
+            raise DimensionError(
+                f"reference: at t = {t} it returned {ref.size} value(s); expected r + 1 = {self.r + 1} "
+                "(y_d and its first r derivatives), e.g. from reference_from_expr(expr, t, r)"
+            )
+        return ref
+
+    def step(self, state: ControllerState, t: float, x: Any) -> tuple[float, ControllerState]:
+        r"""The input :math:`u_k` to hold over :math:`[t, t + \delta)`, and the next controller state."""
+        xa = np.asarray(x, dtype=float)
+        if xa.shape != (self.system.n,):
+            raise DimensionError(f"x: expected shape ({self.system.n},), got {xa.shape}")
+        r, delta = self.r, self.sample_time
+        ref = self._ref(t)
+        xi = np.asarray(self._xi(xa), dtype=float).reshape(-1)
+        err = xi - ref[:r]
+        if self.scheme == "emulation":
+            v = float(ref[r] - self.gains @ err)
+        else:
+            v_ff = (self._ref(t + delta)[r - 1] - ref[r - 1]) / delta
+            v = float(v_ff - self.gains @ (self._T @ err))
+        u = float(self._u0(xa, v))
+        if self._corr is not None:
+            u += delta * self._corr.correction(self._corr.coordinates(xa), v)
+        return u, ControllerState(state.k + 1, u, v)
