@@ -1,0 +1,36 @@
+r"""Linearising and tracking controllers built from an :class:`~fblin.AffineSystem`.
+
+* :func:`io_linearizing` -- input-output linearisation with a linear outer loop;
+* :func:`tracking` -- tracking controllers of Röbenack, Paschke, Knoll (2012):
+  exact (eq 27), zeroth-order (eq 34) and first-order (eq 41, nonlinear
+  Ackermann formula) approximations, and an LTI baseline; strategies
+  :class:`ExactTracking`, :class:`ZerothOrderTracking`,
+  :class:`FirstOrderTracking`, :class:`LTITracking`;
+* :func:`flat_reference`, :func:`bvp_reference` -- reference trajectories;
+* :func:`lti_state_feedback` -- pole placement on the Jacobian linearisation.
+
+Every controller is a frozen object with ``u = ctrl(t, x)`` (a float for one
+input, ``(m,)`` otherwise).  python-control is imported only where it is used.
+"""
+
+from .io_linearizing import IOLinearizingController as IOLinearizingController
+from .io_linearizing import io_linearizing as io_linearizing
+from .lti import LinearStateFeedback as LinearStateFeedback
+from .lti import lti_state_feedback as lti_state_feedback
+from .reference import Reference as Reference
+from .reference import bvp_reference as bvp_reference
+from .reference import flat_reference as flat_reference
+from .tracking import TRACKING_METHODS as TRACKING_METHODS
+from .tracking import AbstractTrackingMethod as AbstractTrackingMethod
+from .tracking import ExactTracking as ExactTracking
+from .tracking import FirstOrderTracking as FirstOrderTracking
+from .tracking import LTITracking as LTITracking
+from .tracking import TrackingController as TrackingController
+from .tracking import ZerothOrderTracking as ZerothOrderTracking
+from .tracking import tracking as tracking
+
+__all__ = [
+    "IOLinearizingController", "io_linearizing", "LinearStateFeedback", "lti_state_feedback",
+    "Reference", "bvp_reference", "flat_reference", "TRACKING_METHODS", "AbstractTrackingMethod",
+    "ExactTracking", "FirstOrderTracking", "LTITracking", "ZerothOrderTracking", "TrackingController", "tracking",
+]

@@ -1,0 +1,441 @@
+r"""Input-output linearisation with a linear outer loop: :func:`io_linearizing`.
+
+For a system with (vector) relative degree :math:`r = (r_1, \dots, r_m)`,
+output coordinates :math:`\xi_i = (h_i, L_f h_i, \dots, L_f^{r_i-1} h_i)` and
+decoupling matrix :math:`D(x)` (Isidori 1995, §4.2, §5.3),
+
+.. math::  u = D(x)^{-1}\,\bigl(v - b(x)\bigr),\qquad b_i = L_f^{r_i} h_i,
+
+gives the integrator chains :math:`y_i^{(r_i)} = v_i`.  The outer loop closes
+them linearly:
+
+* ``poles``: :math:`v_i = -\sum_{k<r_i} p_{i,k}\,\xi_{i,k+1}` with
+  :math:`s^{r_i} + p_{i,r_i-1}s^{r_i-1} + \dots + p_{i,0} = \prod_k (s - s_{i,k})`;
+* ``omega_n, zeta`` (:math:`r_i = 2`): :math:`v = -\omega_n^2\xi_1 - 2\zeta\omega_n\xi_2`
+  (Lisitano et al. 2016, eq 16);
+* ``outer``: a static gain :math:`K` (:math:`m \times \sum r_i`), :math:`v = -K\xi`, or a
+  python-control ``StateSpace`` / ``TransferFunction`` :math:`C(s)` from :math:`\xi`
+  to :math:`v` in negative feedback, :math:`v = -C\,\xi` (the sign of
+  :func:`control.feedback` and of :func:`control.lqr` gains).
+
+State of a dynamic outer controller
+-----------------------------------
+A continuous :math:`C(s)` with states :math:`x_c`
+(:math:`\dot x_c = A_c x_c + B_c\xi`, :math:`v = -(C_c x_c + D_c\xi)`) is part of
+the closed-loop state: the controller then has ``nc > 0`` and an explicit
+augmented-state interface -- ``ctrl.output(t, x, xc)``,
+``ctrl.outer_derivative(t, x, xc)`` and ``ctrl.augmented_rhs(t, z)`` for
+:math:`z = (x, x_c)` (pass it to ``solve_ivp``); ``ctrl(t, x)`` is refused
+because :math:`u` is not a function of :math:`x` alone.  A discrete-time
+:math:`C(z)` is for the sampled path: ``state = ctrl.init()``,
+``u, state = ctrl.step(state, t, x)`` once per sample (no hidden state).
+
+References
+----------
+A. Isidori, *Nonlinear Control Systems*, 3rd ed., Springer 1995, §4.2, §5.3.
+G. Lisitano et al., eq 16 (second-order outer loop with :math:`\omega_n, \zeta_n`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import sympy as sp
+
+from ..exceptions import DimensionError, SingularDecouplingError
+from ..systems.affine import AffineSystem
+from ._common import Backend, chain_coefficients, check_system, evaluator
+
+__all__ = ["IOLinearizingController", "io_linearizing"]
+
+
+def _chain_matrices(r: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Block-diagonal Brunovsky pair (A, B) of the integrator chains."""
+    N, m = sum(r), len(r)
+    A, B = np.zeros((N, N)), np.zeros((N, m))
+    off = 0
+    for i, ri in enumerate(r):
+        for k in range(ri - 1):
+            A[off + k, off + k + 1] = 1.0
+        B[off + ri - 1, i] = 1.0
+        off += ri
+    return A, B
+
+
+@dataclass(frozen=True, eq=False)
+class IOLinearizingController:
+    r"""Input-output linearising feedback with a linear outer loop (see :func:`io_linearizing`).
+
+    Attributes
+    ----------
+    system : AffineSystem
+    relative_degree : tuple of int
+    gain : ndarray, shape (m, sum(r)) or None
+        The static outer gain :math:`K` in :math:`v = -K\xi` (None for a dynamic outer controller).
+    poles : tuple of complex
+        Eigenvalues of the linear closed loop of the chains (with the outer controller's states).
+    outer_system : control.StateSpace or None
+        The dynamic outer controller :math:`C`, if one was given.
+    nc : int
+        Number of states of the outer controller (0 for a static gain).
+    discrete : bool
+        True for a discrete-time outer controller (use :meth:`init` / :meth:`step`).
+    """
+
+    system: AffineSystem
+    relative_degree: tuple[int, ...]
+    gain: np.ndarray | None
+    poles: tuple[complex, ...]
+    outer_system: Any = None
+    nc: int = 0
+    discrete: bool = False
+    _parts: Any = field(default=None, repr=False)
+    _scalar: Any = field(default=None, repr=False)
+
+    # ------------------------------------------------------------------ numeric pieces
+    def _pieces(self, x: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+        xa = np.asarray(x, dtype=float)
+        n = self.system.n
+        if xa.ndim not in (1, 2) or xa.shape[-1] != n:
+            raise DimensionError(f"x: expected shape ({n},) or (B, {n}), got {xa.shape}")
+        batched = xa.ndim == 2
+        vals = np.asarray(self._parts(xa), dtype=float).reshape(-1 if not batched else xa.shape[0], self._width)
+        if not batched:
+            vals = vals.reshape(1, -1)
+        N, m = sum(self.relative_degree), self.system.m
+        xi, b, D = vals[:, :N], vals[:, N:N + m], vals[:, N + m:].reshape(-1, m, m)
+        return xi, b, D, batched
+
+    @property
+    def _width(self) -> int:
+        m = self.system.m
+        return sum(self.relative_degree) + m + m * m
+
+    def xi(self, x: Any) -> np.ndarray:
+        r"""Output coordinates :math:`\xi(x)`: ``(sum(r),)`` or ``(B, sum(r))``."""
+        xi, _, _, batched = self._pieces(x)
+        return xi if batched else xi[0]
+
+    def _solve(self, D: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        if self.system.m == 1:
+            d = D[:, 0, 0]
+            if np.any(d == 0.0):
+                raise SingularDecouplingError("L_g L_f^(r-1) h = 0 at the given state: the linearising feedback is "
+                                              "not defined there (singular set of the relative degree)")
+            return rhs / d[:, None]
+        try:
+            return np.linalg.solve(D, rhs[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            raise SingularDecouplingError("the decoupling matrix D(x) is singular at the given state; the "
+                                          "linearising feedback is not defined there") from None
+
+    def _finish(self, u: np.ndarray, batched: bool) -> Any:
+        if batched:
+            return u[:, 0] if self.system.m == 1 else u
+        return float(u[0, 0]) if self.system.m == 1 else u[0]
+
+    def _static_only(self, what: str) -> None:
+        if self.nc:
+            raise DimensionError(
+                f"{what}: the outer controller has {self.nc} state(s), so u is not a function of x alone; "
+                + ("use state = ctrl.init() and u, state = ctrl.step(state, t, x)" if self.discrete else
+                   "use ctrl.output(t, x, xc) and integrate ctrl.augmented_rhs(t, z) with z = (x, xc)")
+            )
+
+    # ------------------------------------------------------------------ static outer loop
+    def outer(self, t: float, x: Any) -> Any:
+        r"""The new input :math:`v = -K\xi(x)` (float for one input, ``(m,)`` otherwise; batch ``(B, ...)``)."""
+        self._static_only("outer")
+        xi, _, _, batched = self._pieces(x)
+        v = -xi @ self.gain.T
+        return self._finish(v, batched)
+
+    def __call__(self, t: float, x: Any) -> Any:
+        r"""The input :math:`u(x)`: float for one input, ``(m,)`` otherwise; a batch ``(B, n)`` gives ``(B,)`` / ``(B, m)``."""
+        if self._scalar is not None:
+            xa = np.asarray(x, dtype=float)
+            if xa.shape == (self.system.n,):
+                return self._scalar(*xa.tolist())
+        self._static_only("ctrl(t, x)")
+        xi, b, D, batched = self._pieces(x)
+        return self._finish(self._solve(D, -xi @ self.gain.T - b), batched)
+
+    # ------------------------------------------------------------------ dynamic outer loop
+    def _lti(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        s = self.outer_system
+        return np.asarray(s.A), np.asarray(s.B), np.asarray(s.C), np.asarray(s.D)
+
+    def _xc(self, xc: Any) -> np.ndarray:
+        xa = np.asarray(xc, dtype=float).reshape(-1)
+        if xa.shape != (self.nc,):
+            raise DimensionError(f"xc: expected the {self.nc} outer-controller state(s), got shape {np.shape(xc)}")
+        return xa
+
+    def _one(self, x: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        xi, b, D, batched = self._pieces(x)
+        if batched:
+            raise DimensionError("x: expected one state (n,) for a dynamic outer controller")
+        return xi[0], b, D
+
+    def output(self, t: float, x: Any, xc: Any) -> Any:
+        r"""The input :math:`u` from the plant state ``x`` and the outer-controller state ``xc``."""
+        if self.outer_system is None:
+            return self(t, x)
+        xi, b, D = self._one(x)
+        _, _, C, Dc = self._lti()
+        v = -(C @ self._xc(xc) + Dc @ xi) if self.nc else -(Dc @ xi)
+        return self._finish(self._solve(D, v[None, :] - b), False)
+
+    def outer_derivative(self, t: float, x: Any, xc: Any) -> np.ndarray:
+        r""":math:`\dot x_c = A_c x_c + B_c\,\xi(x)` of a continuous outer controller."""
+        if self.discrete or not self.nc:
+            raise DimensionError("outer_derivative: only for a continuous outer controller with states")
+        xi, _, _ = self._one(x)
+        A, B, _, _ = self._lti()
+        return A @ self._xc(xc) + B @ xi
+
+    def augmented_rhs(self, t: float, z: Any) -> np.ndarray:
+        r"""Closed-loop right-hand side for :math:`z = (x, x_c)`, shape ``(n + nc,)``, for ``solve_ivp``."""
+        n = self.system.n
+        za = np.asarray(z, dtype=float)
+        if za.shape != (n + self.nc,):
+            raise DimensionError(f"z: expected shape ({n + self.nc},) = (n + nc,), got {za.shape}")
+        x, xc = za[:n], za[n:]
+        u = np.atleast_1d(self.output(t, x, xc))
+        dx = _plant(self.system)(x, u)
+        if not self.nc or self.discrete:
+            return dx
+        return np.concatenate([dx, self.outer_derivative(t, x, xc)])
+
+    def init(self) -> np.ndarray:
+        """Initial (zero) state of the outer controller, ``(nc,)``."""
+        return np.zeros(self.nc)
+
+    def step(self, state: Any, t: float, x: Any) -> tuple[Any, np.ndarray]:
+        r"""One sample of a discrete outer controller: ``u, state = ctrl.step(state, t, x)``."""
+        if not self.discrete:
+            return self.output(t, x, state), np.asarray(state, dtype=float)
+        xc = self._xc(state)
+        xi, _, _ = self._one(x)
+        A, B, _, _ = self._lti()
+        return self.output(t, x, xc), A @ xc + B @ xi
+
+    def __repr__(self) -> str:
+        return (f"IOLinearizingController(system={self.system.name!r}, relative_degree={self.relative_degree}, "
+                f"nc={self.nc}, poles={[complex(p) for p in self.poles]})")
+
+
+_PLANTS: dict[int, Any] = {}
+
+
+def _plant(system: AffineSystem):
+    """Numeric ``(x, u) -> f(x) + g(x) u`` (cached per system object)."""
+    key = id(system)
+    hit = _PLANTS.get(key)
+    if hit is None or hit[0] is not system:
+        from ..symbolic.codegen import NumericFunction
+
+        fn = NumericFunction(system.rhs(), system.states, extra=[system.inputs], params=system.params)
+        hit = (system, lambda x, u: np.asarray(fn(x, u), dtype=float))
+        _PLANTS[key] = hit
+    return hit[1]
+
+
+def _outer_gain(r: tuple[int, ...], poles: Any, omega_n: Any, zeta: Any) -> tuple[np.ndarray, tuple[complex, ...]]:
+    m = len(r)
+    K = np.zeros((m, sum(r)))
+    chosen: list[complex] = []
+    if poles is not None:
+        seq = list(poles) if hasattr(poles, "__len__") and not isinstance(poles, str) else None
+        if seq is None:
+            raise DimensionError(f"poles: expected a sequence of poles, got {poles!r}")
+        nested = len(seq) > 0 and all(hasattr(p, "__len__") for p in seq)
+        if m == 1 and not nested:
+            groups = [seq]
+        elif nested and len(seq) == m:
+            groups = seq
+        else:
+            raise DimensionError(
+                f"poles: for {m} outputs give one sequence of poles per output chain (lengths {list(r)}), "
+                f"got {poles!r}" if m > 1 else f"poles: expected {r[0]} poles, got {poles!r}"
+            )
+        for i, (ri, grp) in enumerate(zip(r, groups)):
+            where = "poles" if m == 1 else f"poles[{i}]"
+            coeffs, ps = chain_coefficients(grp, ri, where=where)
+            chosen.extend(ps)
+            off = sum(r[:i])
+            K[i, off:off + ri] = coeffs
+        return K, tuple(chosen)
+    wn, z = _positive(omega_n, "omega_n"), _positive(zeta, "zeta")
+    if any(ri != 2 for ri in r):
+        raise DimensionError(
+            f"omega_n, zeta: the second-order outer loop v = -omega_n^2 xi1 - 2 zeta omega_n xi2 needs relative "
+            f"degree 2 for every output, but it is {r}; give poles= instead"
+        )
+    for i in range(m):
+        K[i, 2 * i:2 * i + 2] = [wn ** 2, 2 * z * wn]
+    eig = np.roots([1.0, 2 * z * wn, wn ** 2])
+    return K, tuple(complex(p) for _ in range(m) for p in eig)
+
+
+def _positive(value: Any, where: str) -> float:
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise DimensionError(f"{where}: expected a positive number, got {value!r}") from None
+    if not (out > 0 and np.isfinite(out)):
+        raise DimensionError(f"{where}: expected a positive finite number (a stable second-order loop), got {value!r}")
+    return out
+
+
+def io_linearizing(system: AffineSystem, *, poles: Any = None, omega_n: Any = None, zeta: Any = None,
+                   outer: Any = None, backend: Backend = "auto") -> IOLinearizingController:
+    r"""Input-output linearising controller with a linear outer loop.
+
+    Parameters
+    ----------
+    system : AffineSystem
+        SISO, or square MIMO with an invertible decoupling matrix.
+    poles : sequence of complex, or one sequence per output, optional
+        Poles of each integrator chain (:math:`r_i` per output, open left
+        half-plane, complex ones in conjugate pairs).
+    omega_n, zeta : float, optional
+        Natural frequency and damping of a second-order loop (needs every
+        :math:`r_i = 2`): :math:`v = -\omega_n^2\xi_1 - 2\zeta\omega_n\xi_2`.
+    outer : array_like or control.StateSpace or control.TransferFunction, optional
+        A static gain :math:`K` of shape ``(m, sum(r))`` (``(r,)`` accepted for one
+        input) with :math:`v = -K\xi`, or an LTI controller from :math:`\xi` to
+        :math:`v` in negative feedback (see the module notes for its state).
+    backend : {"auto", "c", "numpy"}, default "auto"
+        Numeric evaluation: generated C (``compile_expressions``) or NumPy.
+
+    Exactly one of ``poles``, ``(omega_n, zeta)`` and ``outer`` must be given.
+
+    Returns
+    -------
+    IOLinearizingController
+        ``u = ctrl(t, x)``; ``ctrl.outer(t, x)`` gives :math:`v` for logging.
+
+    Raises
+    ------
+    DimensionError
+        Wrong number of poles, poles outside the open left half-plane, complex
+        poles without conjugates, a gain of the wrong shape, or an outer loop
+        whose linear closed loop is not asymptotically stable.
+    RelativeDegreeError, SingularDecouplingError
+        When the relative degree or the decoupling matrix is not defined.
+
+    Notes
+    -----
+    For one input and a static outer loop the whole law
+    :math:`u(x) = (-k^T\xi(x) - L_f^r h(x))/L_gL_f^{r-1}h(x)` is one expression,
+    compiled to C, and a single call goes straight to it.
+
+    References
+    ----------
+    Isidori (1995), §4.2 and §5.3; Lisitano et al., eq 16.
+
+    Examples
+    --------
+    >>> from fblin import AffineSystem
+    >>> s = AffineSystem(["x1", "x2"], ["x2", "-x1**3"], ["0", "1"], "x1")
+    >>> ctrl = io_linearizing(s, poles=[-1, -2], backend="numpy")
+    >>> ctrl(0.0, [1.0, 0.0])     # u = -(2*x1 + 3*x2) + x1**3
+    -1.0
+    >>> ctrl.outer(0.0, [1.0, 0.0])
+    -2.0
+    """
+    from ..symbolic.relative_degree import decoupling_matrix, output_chain, vector_relative_degree
+
+    check_system(system)
+    if system.m != system.p:
+        raise DimensionError(
+            f"io_linearizing needs as many outputs as inputs; the system has m = {system.m} inputs and "
+            f"p = {system.p} outputs"
+        )
+    given = [name for name, val in (("poles", poles), ("omega_n/zeta", omega_n if omega_n is not None else zeta),
+                                    ("outer", outer)) if val is not None]
+    if len(given) != 1:
+        raise DimensionError(
+            "io_linearizing: give exactly one outer loop -- poles=[...], omega_n= and zeta= (relative degree 2), "
+            f"or outer= (a gain matrix or a python-control LTI controller); got {given or 'none'}"
+        )
+    if (omega_n is None) != (zeta is None):
+        raise DimensionError("omega_n, zeta: give both (v = -omega_n^2 xi1 - 2 zeta omega_n xi2)")
+    r = vector_relative_degree(system)
+    N, m = sum(r), system.m
+    A_ch, B_ch = _chain_matrices(r)
+    outer_sys, nc, discrete, K = None, 0, False, None
+    if outer is None:
+        K, chosen = _outer_gain(r, poles, omega_n, zeta)
+    else:
+        K, outer_sys, nc, discrete, chosen = _outer_controller(outer, r, A_ch, B_ch)
+
+    chains = [output_chain(system, i) for i in range(system.p)]
+    xi = [e for c in chains for e in c.lie[: c.r]]
+    D, b = decoupling_matrix(system)
+    parts = evaluator([*xi, *b, *D], system.states, system.params, backend=backend)
+    scalar = None
+    if m == 1 and K is not None and outer_sys is None:
+        u_expr = (-sum(sp.Float(k) * e for k, e in zip(K[0], xi)) - b[0]) / D[0, 0]
+        fn = evaluator([u_expr], system.states, system.params, backend=backend)
+        scalar = getattr(fn, "scalar", None)
+        if scalar is None:
+            def scalar(*xs: float, _fn=fn) -> float:
+                return float(_fn(np.array(xs))[0])
+    return IOLinearizingController(system, r, K, chosen, outer_sys, nc, discrete, parts, scalar)
+
+
+def _outer_controller(outer: Any, r: tuple[int, ...], A_ch: np.ndarray, B_ch: np.ndarray):
+    """Static gain or LTI controller -> (K or None, StateSpace or None, nc, discrete, closed-loop poles)."""
+    import control
+
+    N, m = sum(r), len(r)
+    if isinstance(outer, (control.StateSpace, control.TransferFunction)):
+        ss = control.ss(outer) if isinstance(outer, control.TransferFunction) else outer
+        if ss.ninputs != N or ss.noutputs != m:
+            raise DimensionError(
+                f"outer: the LTI controller must map xi ({N} inputs, the output coordinates) to v ({m} output(s)); "
+                f"it has {ss.ninputs} input(s) and {ss.noutputs} output(s)"
+            )
+        A, B, C, Dc = (np.asarray(ss.A, float), np.asarray(ss.B, float), np.asarray(ss.C, float),
+                       np.asarray(ss.D, float))
+        nc = A.shape[0]
+        discrete = bool(control.isdtime(ss, strict=True))
+        if nc == 0:
+            K, = _checked_gain(Dc, A_ch, B_ch)
+            return K, None, 0, False, _eig_static(K, A_ch, B_ch)
+        if discrete:
+            return None, ss, nc, True, tuple(complex(p) for p in np.linalg.eigvals(A))
+        Acl = np.block([[A_ch - B_ch @ Dc, -B_ch @ C], [B, A]])
+        eig = np.linalg.eigvals(Acl)
+        if not np.all(eig.real < 0):
+            raise DimensionError(
+                f"outer: the chains closed with this controller (v = -C(s) xi, negative feedback) have poles "
+                f"{np.round(eig, 6).tolist()}, not all in the open left half-plane; check the sign convention"
+            )
+        return None, ss, nc, False, tuple(complex(p) for p in eig)
+    K = np.asarray(outer, dtype=float)
+    if K.ndim == 1 and m == 1:
+        K = K[None, :]
+    if K.shape != (m, N):
+        raise DimensionError(f"outer: expected a gain matrix of shape (m, sum(r)) = ({m}, {N}) for v = -K xi, "
+                             f"got shape {K.shape}")
+    K, = _checked_gain(K, A_ch, B_ch)
+    return K, None, 0, False, _eig_static(K, A_ch, B_ch)
+
+
+def _eig_static(K: np.ndarray, A_ch: np.ndarray, B_ch: np.ndarray) -> tuple[complex, ...]:
+    return tuple(complex(p) for p in np.linalg.eigvals(A_ch - B_ch @ K))
+
+
+def _checked_gain(K: np.ndarray, A_ch: np.ndarray, B_ch: np.ndarray) -> tuple[np.ndarray]:
+    eig = np.linalg.eigvals(A_ch - B_ch @ K)
+    if not np.all(eig.real < 0):
+        raise DimensionError(
+            f"outer: with v = -K xi the integrator chains get the poles {np.round(eig, 6).tolist()}, not all in "
+            "the open left half-plane; check the sign (fblin uses v = -K xi, as control.lqr and control.place)"
+        )
+    return (K,)

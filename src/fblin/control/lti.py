@@ -1,0 +1,132 @@
+r"""LTI baseline: pole placement on the Jacobian linearisation at an equilibrium.
+
+At an equilibrium :math:`(x_0, u_0)` the linearisation
+:math:`\dot{\hat x} = A\hat x + B\hat u` (:func:`fblin.linearize`) is stabilised by
+:math:`u = u_0 - K(x - x_0)` with :math:`\operatorname{eig}(A - BK)` the requested
+poles.  For one input :math:`K` is Ackermann's formula
+(:func:`control.acker`, which allows repeated poles such as "all at -30");
+for several inputs :func:`control.place` (Kautsky-Nichols; a pole may be
+repeated at most ``m`` times).
+
+References
+----------
+J. Ackermann, "Der Entwurf linearer Regelungssysteme im Zustandsraum",
+Regelungstechnik 20 (1972); Kautsky, Nichols, Van Dooren, Int. J. Control 41 (1985).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import DimensionError
+from ..systems.affine import AffineSystem
+from ._common import chain_coefficients, check_system
+
+__all__ = ["LinearStateFeedback", "lti_state_feedback", "place_gain"]
+
+
+@dataclass(frozen=True, eq=False)
+class LinearStateFeedback:
+    r"""The linear law :math:`u = u_0 - K(x - x_0)`.
+
+    Attributes
+    ----------
+    K : ndarray, shape (m, n)
+    x0 : ndarray, shape (n,)
+    u0 : ndarray, shape (m,)
+    A, B : ndarray
+        The linearisation at :math:`(x_0, u_0)`.
+    poles : tuple of complex
+        :math:`\operatorname{eig}(A - BK)`.
+    """
+
+    K: np.ndarray
+    x0: np.ndarray
+    u0: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    poles: tuple[complex, ...]
+
+    def __call__(self, t: float, x: Any) -> Any:
+        """:math:`u` (float for one input, ``(m,)`` otherwise; batch ``(B, n)`` gives ``(B,)`` / ``(B, m)``)."""
+        xa = np.asarray(x, dtype=float)
+        n = self.K.shape[1]
+        if xa.ndim not in (1, 2) or xa.shape[-1] != n:
+            raise DimensionError(f"x: expected shape ({n},) or (B, {n}), got {xa.shape}")
+        u = self.u0 - (xa - self.x0) @ self.K.T
+        if self.K.shape[0] == 1:
+            return float(u[0]) if xa.ndim == 1 else u[:, 0]
+        return u
+
+
+def place_gain(A: np.ndarray, B: np.ndarray, poles: Any) -> np.ndarray:
+    """State-feedback gain with eig(A - B K) = poles (Ackermann for one input, else Kautsky-Nichols)."""
+    import control
+
+    n, m = B.shape
+    _, ps = chain_coefficients(poles, n, where="poles")
+    ctrb = np.linalg.matrix_rank(control.ctrb(A, B))
+    if ctrb < n:
+        raise DimensionError(
+            f"poles: the linearisation is not controllable (rank of the Kalman matrix {ctrb} < n = {n}); "
+            "the poles cannot be placed -- linearise at another point with at="
+        )
+    if m == 1:
+        return np.atleast_2d(np.real(np.asarray(control.acker(A, B, ps), dtype=complex)))
+    try:
+        return np.asarray(control.place(A, B, ps), dtype=float)
+    except ValueError as exc:
+        raise DimensionError(f"poles: control.place failed ({exc}); with {m} inputs a pole may be repeated at most "
+                             f"{m} times") from None
+
+
+def lti_state_feedback(system: AffineSystem, poles: Any, *, at: Any = None, u0: Any = None) -> LinearStateFeedback:
+    r"""Pole placement on the Jacobian linearisation of ``system`` at an equilibrium.
+
+    Parameters
+    ----------
+    system : AffineSystem
+    poles : sequence of n complex
+        Open left half-plane, complex ones in conjugate pairs.
+    at : sequence of n floats, optional
+        The equilibrium :math:`x_0` (default the origin).
+    u0 : float or sequence, optional
+        The equilibrium input (default: found by :func:`fblin.symbolic.linearization.equilibrium_input`).
+
+    Returns
+    -------
+    LinearStateFeedback
+
+    Raises
+    ------
+    DimensionError
+        Bad poles, a point that is not an equilibrium, or an uncontrollable linearisation.
+
+    Examples
+    --------
+    >>> from fblin import AffineSystem
+    >>> s = AffineSystem(["x1", "x2"], ["x2", "-sin(x1)"], ["0", "1"], "x1")
+    >>> fb = lti_state_feedback(s, [-1, -1])
+    >>> fb.K.round(12)
+    array([[0., 2.]])
+    """
+    from ..symbolic.linearization import linearize
+
+    check_system(system)
+    x0 = np.zeros(system.n) if at is None else np.asarray(at, dtype=float)
+    if x0.shape != (system.n,):
+        raise DimensionError(f"at: expected {system.n} values (one per state), got shape {x0.shape}")
+    lin = linearize(system, x0, u0)
+    A, B = np.asarray(lin.A, dtype=float), np.asarray(lin.B, dtype=float)
+    if u0 is None:
+        from ..symbolic.linearization import equilibrium_input
+
+        u = np.asarray(equilibrium_input(system, x0), dtype=float)
+    else:
+        u = np.atleast_1d(np.asarray(u0, dtype=float))
+    K = place_gain(A, B, poles)
+    eig = tuple(complex(p) for p in np.linalg.eigvals(A - B @ K))
+    return LinearStateFeedback(K, x0, u, A, B, eig)
