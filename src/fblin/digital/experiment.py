@@ -26,7 +26,9 @@ predicts (:math:`z = \xi` the output coordinates of the normal form):
     :math:`u = u_0 + \delta u_1`, :math:`\eta = z^\delta + \psi` against
     :math:`A_s\eta + b_s v`: order :math:`r + 3 - i` (slide "Equivalently;
     :math:`\eta(k+1) = A_s\eta(k) + b_s v(k) + O(\Delta^3)`"), see
-    :mod:`fblin.digital.correction`.
+    :mod:`fblin.digital.correction`.  This is a guaranteed order; for :math:`r \ge 3`
+    the coordinate :math:`\eta_{r-1}` was observed one order better (slope 5 for
+    r = 3, on two test systems; also for r = 4), an unexplained cancellation.
 
 References
 ----------
