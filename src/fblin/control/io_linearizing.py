@@ -144,6 +144,15 @@ class IOLinearizingController:
                    "use ctrl.output(t, x, xc) and integrate ctrl.augmented_rhs(t, z) with z = (x, xc)")
             )
 
+    @property
+    def scalar(self) -> Any:
+        r"""The fastest single call ``u = ctrl.scalar(x1, ..., xn)`` (floats in, float out).
+
+        One input and a static outer loop only: the compiled :math:`u(x)` (generated C when
+        a compiler is available).  None otherwise.
+        """
+        return None if self._scalar is None else self._scalar[0]
+
     # ------------------------------------------------------------------ static outer loop
     def outer(self, t: float, x: Any) -> Any:
         r"""The new input :math:`v = -K\xi(x)` (float for one input, ``(m,)`` otherwise; batch ``(B, ...)``)."""
@@ -155,9 +164,12 @@ class IOLinearizingController:
     def __call__(self, t: float, x: Any) -> Any:
         r"""The input :math:`u(x)`: float for one input, ``(m,)`` otherwise; a batch ``(B, n)`` gives ``(B,)`` / ``(B, m)``."""
         if self._scalar is not None:
-            xa = np.asarray(x, dtype=float)
+            scalar, whole = self._scalar
+            xa = x if type(x) is np.ndarray and x.dtype == np.float64 else np.asarray(x, dtype=float)
             if xa.shape == (self.system.n,):
-                return self._scalar(*xa.tolist())
+                return scalar(*xa.tolist())
+            if xa.ndim == 2 and xa.shape[1] == self.system.n:
+                return np.asarray(whole(xa), dtype=float).reshape(-1)
         self._static_only("ctrl(t, x)")
         xi, b, D, batched = self._pieces(x)
         return self._finish(self._solve(D, -xi @ self.gain.T - b), batched)
@@ -381,10 +393,11 @@ def io_linearizing(system: AffineSystem, *, poles: Any = None, omega_n: Any = No
     if m == 1 and K is not None and outer_sys is None:
         u_expr = (-sum(sp.Float(k) * e for k, e in zip(K[0], xi)) - b[0]) / D[0, 0]
         fn = evaluator([u_expr], system.states, system.params, backend=backend)
-        scalar = getattr(fn, "scalar", None)
-        if scalar is None:
-            def scalar(*xs: float, _fn=fn) -> float:
+        one = getattr(fn, "scalar", None)
+        if one is None:
+            def one(*xs: float, _fn=fn) -> float:
                 return float(_fn(np.array(xs))[0])
+        scalar = (one, fn)
     return IOLinearizingController(system, r, K, chosen, outer_sys, nc, discrete, parts, scalar)
 
 
