@@ -343,6 +343,9 @@ def bvp_reference(system: AffineSystem, x_start: Any, x_end: Any, T: float, *, b
     dense = ivp.sol
 
     def x_fn(t: np.ndarray) -> np.ndarray:
+        if t.size == 1:                      # one time (the controllers' case): no masks
+            tk = float(t[0])
+            return (xs if tk <= 0.0 else xe if tk >= T else dense(tk))[:, None].copy()
         out = np.empty((n, t.size))
         before, after = t <= 0.0, t >= T
         mid = ~(before | after)

@@ -149,11 +149,16 @@ def _ref_point(reference: Reference, t: float) -> tuple[np.ndarray, np.ndarray]:
     return xs, us
 
 
-def _linear_law(reference: Reference, gain: Callable[[float], np.ndarray]) -> Callable:
+def _linear_law(reference: Reference, gain_at: Callable[[float, np.ndarray], np.ndarray]) -> tuple[Callable, Callable]:
+    """``u = u*(t) - rho(t, x*(t)) (x - x*(t))`` and ``gain(t)``; x*(t) is evaluated once per call."""
     def law(t: float, X: np.ndarray) -> np.ndarray:
         xs, us = _ref_point(reference, t)
-        return us[None, :] - (X - xs[None, :]) @ gain(t).T
-    return law
+        return us[None, :] - (X - xs[None, :]) @ gain_at(t, xs).T
+
+    def gain(t: float) -> np.ndarray:
+        return gain_at(t, reference.x(t))
+
+    return law, gain
 
 
 @dataclass(frozen=True)
@@ -172,12 +177,12 @@ class _OmegaMethod(AbstractTrackingMethod):
         _check_R(system, reference, t_check, backend)
         weights = np.append(coefficients, 1.0 if self.first_order else 0.0)
 
-        def gain(t: float) -> np.ndarray:
-            W = rows(reference.x(t)[None, :])[0]     # (n + 1, n)
+        def gain_at(t: float, xs: np.ndarray) -> np.ndarray:
+            W = rows(xs[None, :])[0]     # (n + 1, n)
             return (weights @ W)[None, :]
 
         eq = "eq 41" if self.first_order else "eq 34"
-        return _linear_law(reference, gain), gain, f"{eq}; L_f^k omega for k = 0..{n}: {route}"
+        return (*_linear_law(reference, gain_at), f"{eq}; L_f^k omega for k = 0..{n}: {route}")
 
 
 @dataclass(frozen=True)
@@ -302,10 +307,10 @@ class LTITracking(AbstractTrackingMethod):
         fb = lti_state_feedback(system, list(poles), at=self.at)
         K = fb.K
 
-        def gain(t: float) -> np.ndarray:
+        def gain_at(t: float, xs: np.ndarray) -> np.ndarray:
             return K
 
-        return _linear_law(reference, gain), gain, f"K = {np.round(K, 6).tolist()} at x0 = {fb.x0.tolist()}"
+        return (*_linear_law(reference, gain_at), f"K = {np.round(K, 6).tolist()} at x0 = {fb.x0.tolist()}")
 
 
 #: Registry of the string names accepted by :func:`tracking`.
