@@ -172,8 +172,8 @@ def flat_reference(system: AffineSystem, y_ref: Any) -> Reference:
     >>> t = sp.Symbol("t", real=True)
     >>> s = AffineSystem(["x1", "x2"], ["x2", "-x1"], ["0", "1"], "x1")
     >>> ref = flat_reference(s, sp.sin(2 * t))
-    >>> ref.x(0.0), ref.u(0.0)
-    (array([0., 2.]), 0.0)
+    >>> ref.x(0.0), ref.u(1.0)     # x* = (sin 2t, 2 cos 2t), u* = y'' + x1* = -3 sin 2t
+    (array([0., 2.]), -2.727892280477045)
     >>> ref.x([0.0, 1.0]).shape
     (2, 2)
     """
