@@ -10,9 +10,16 @@ systems/   AffineSystem, the safe expression parser, TOML model files, example f
 symbolic/  Lie derivatives, relative degree, normal form, zero dynamics, feedback,
            exact linearisability, the analysis report, and codegen (symbolic -> numeric)
 autodiff/  numeric Lie derivatives by Taylor-mode AD, compiled evaluators
+control/   controllers: input-output linearisation with a linear outer loop, tracking (exact,
+           first/zeroth order, LTI), flat and boundary-value references
+digital/   sampled-data redesign: T_r(delta), corrected feedback, digital tracking controllers
+sim/       closed-loop simulation: continuous, sampled (ZOH), multi-rate, saturation, noise
 cli/       the ``fblin`` command
 """
 
+from . import control as control
+from . import digital as digital
+from . import sim as sim
 from .autodiff import CompilerError as CompilerError
 from .autodiff import TaylorLie as TaylorLie
 from .autodiff import UnsupportedFunctionError as UnsupportedFunctionError
@@ -27,6 +34,8 @@ from .exceptions import RelativeDegreeError as RelativeDegreeError
 from .exceptions import SimulationError as SimulationError
 from .exceptions import SingularDecouplingError as SingularDecouplingError
 from .exceptions import UnsafeExpressionError as UnsafeExpressionError
+from .sim import SimulationResult as SimulationResult
+from .sim import simulate as simulate
 from .symbolic.feedback import LinearizingFeedback as LinearizingFeedback
 from .symbolic.feedback import linearizing_feedback as linearizing_feedback
 from .symbolic.function import SymbolicFunction as SymbolicFunction

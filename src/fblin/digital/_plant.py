@@ -5,7 +5,6 @@ from __future__ import annotations
 from typing import Any, Callable
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from ..exceptions import SimulationError
 from ..systems.affine import AffineSystem
@@ -28,6 +27,8 @@ def held_step(rhs: Callable[[np.ndarray, float], np.ndarray], x: Any, u: float, 
     SimulationError
         If :func:`scipy.integrate.solve_ivp` fails, with its message.
     """
+    from scipy.integrate import solve_ivp  # lazy: keeps `import fblin` fast
+
     sol = solve_ivp(lambda t, xx: rhs(xx, u), (t0, t0 + delta), np.asarray(x, dtype=float), method="DOP853",
                     rtol=rtol, atol=atol)
     if not sol.success:
