@@ -65,6 +65,17 @@ def _cmd_models(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from ..reproduce import run
+
+    result = run(args.name, args.out, quick=args.quick)
+    print(result)
+    if not result.success:
+        print(f"fblin: reproduction {args.name}: some claims were not reproduced", file=sys.stderr)
+        return 1
+    return 0
+
+
 def _build_parser() -> _Parser:
     parser = _Parser(prog="fblin", description="Feedback linearisation of nonlinear systems.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -75,6 +86,11 @@ def _build_parser() -> _Parser:
     fmt.add_argument("--json", action="store_true", help="print one JSON object")
     fmt.add_argument("--latex", action="store_true", help="print LaTeX")
     p.set_defaults(func=_cmd_analyze)
+    r = sub.add_parser("reproduce", help="reproduce a source paper's results (figures + metrics.json)")
+    r.add_argument("name", help="robenack-arm, robenack-crane or elobaid")
+    r.add_argument("--out", help="output folder (default out/NAME)")
+    r.add_argument("--quick", action="store_true", help="shorter runs of every claim")
+    r.set_defaults(func=_cmd_reproduce)
     m = sub.add_parser("models", help="list the bundled example models")
     m.set_defaults(func=_cmd_models)
     return parser

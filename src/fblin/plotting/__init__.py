@@ -1,0 +1,1 @@
+"""Matplotlib figures (imported lazily; needs the ``plot`` extra)."""
