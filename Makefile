@@ -27,6 +27,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_numeric_chain.py
 	$(BIN)/python benchmarks/bench_duffing_feedback.py
 	$(BIN)/python benchmarks/bench_simulate.py
+	$(BIN)/python benchmarks/bench_controller.py
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache
