@@ -1,0 +1,375 @@
+r"""Nonparametric nonlinear distortion analysis with (odd) random-phase multisines.
+
+Data are R realisations of P steady-state periods of N samples, arrays of shape ``(R, P, N)``
+(see :func:`steady_state_periods`).  With the orthonormal DFT of each period
+
+.. math::
+
+    X^{[r,p]}(k) = \frac{1}{\sqrt N} \sum_{n=0}^{N-1} x^{[r,p]}(n)\, e^{-j 2\pi k n / N},
+
+the mean over periods and its sample variance are, per realisation,
+
+.. math::
+
+    \hat Y^{[r]}(k) = \frac1P \sum_{p=1}^{P} Y^{[r,p]}(k), \qquad
+    \hat\sigma^{2[r]}_Y(k) = \frac{1}{P-1} \sum_{p=1}^{P} \bigl|Y^{[r,p]}(k) - \hat Y^{[r]}(k)\bigr|^2 .
+
+The levels reported, in dB (:math:`10\log_{10}` of a power, i.e. :math:`20\log_{10}` of an
+amplitude of the orthonormal DFT), are
+
+* output at line :math:`k` (excited or detection): :math:`\frac1R\sum_r |\hat Y^{[r]}(k)|^2`,
+  the power of the period-averaged spectrum averaged over realisations (the phases differ
+  between realisations, so the complex spectra are not averaged across them);
+* noise: :math:`\frac1R\sum_r \hat\sigma^{2[r]}_Y(k) / P`, the variance of a single period
+  averaged over realisations and **divided by P**, i.e. the noise level of the period-averaged
+  spectrum :math:`\hat Y^{[r]}`.  On that scale a detection line that holds only noise sits,
+  on average, exactly at the noise level (Pintelon & Schoukens 2012, §2.6 and §4.3).
+
+On the excited lines of an odd multisine the output holds the response plus odd and even
+distortions that fall on them; on the odd (even) non-excited lines it holds only odd (even)
+nonlinear distortions and noise: an odd nonlinearity combines an odd number of odd lines, which
+lands on an odd line, an even one on an even line.  Periodic excitation in steady state makes
+the DFT leakage free, so a linear system puts nothing on the detection lines.
+
+References
+----------
+J. Schoukens, M. Vaes and R. Pintelon, "Linear system identification in a nonlinear setting:
+nonparametric analysis of the nonlinear distortions and their impact on the best linear
+approximation", IEEE Control Systems Magazine 36(3), 38-69, 2016.
+
+R. Pintelon and J. Schoukens, *System Identification: A Frequency Domain Approach*, 2nd ed.,
+Wiley-IEEE Press, 2012, ch. 3-4.
+
+M. Floren et al., "Feedback linearisation of mechanical systems using data-driven models",
+§4.1 and Figs. 5-6.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import DimensionError
+from .multisine import IdentificationError
+
+__all__ = ["DistortionAnalysis", "DistortionSummary", "distortion_analysis", "steady_state_periods"]
+
+#: Lines whose mean input power is below this fraction of the largest are taken as not excited.
+EXCITED_THRESHOLD = 1e-10
+
+
+def steady_state_periods(x: Any, N: int, *, n_transient: int = 0) -> np.ndarray:
+    """Reshape records into periods and drop the leading transient periods.
+
+    Parameters
+    ----------
+    x : array_like, shape (n_samples,) or (R, n_samples)
+        One record or R records (time last), e.g. ``Multisine.u`` or the simulated output.
+    N : int
+        Samples per period.
+    n_transient : int, default 0
+        Leading periods to discard (e.g. ``Multisine.n_transient``).
+
+    Returns
+    -------
+    ndarray, shape (R, P, N)
+        ``P = n_samples / N - n_transient`` steady-state periods per realisation.
+
+    Raises
+    ------
+    DimensionError
+        ``x`` is not 1-D or 2-D, ``n_samples`` is not a multiple of ``N``, or no period is left.
+
+    Examples
+    --------
+    >>> steady_state_periods(np.arange(12.0), 4, n_transient=1).shape
+    (1, 2, 4)
+    """
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    if arr.ndim != 2:
+        raise DimensionError(f"x: expected shape (n_samples,) or (R, n_samples), got {arr.shape}")
+    if isinstance(N, bool) or not isinstance(N, (int, np.integer)) or N < 2:
+        raise DimensionError(f"N: expected an integer number of samples per period >= 2, got {N!r}")
+    if isinstance(n_transient, bool) or not isinstance(n_transient, (int, np.integer)) or n_transient < 0:
+        raise DimensionError(f"n_transient: expected an integer >= 0, got {n_transient!r}")
+    n = arr.shape[1]
+    if n % N:
+        raise DimensionError(f"x: {n} samples is not an integer number of periods of N={N} "
+                             f"({n / N:.4g} periods); trim the record to a multiple of N")
+    P = n // N - n_transient
+    if P < 1:
+        raise DimensionError(f"x: {n // N} period(s) leave none after dropping n_transient={n_transient}")
+    return arr.reshape(arr.shape[0], n // N, N)[:, n_transient:, :]
+
+
+def _periods(x: Any, name: str) -> np.ndarray:
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim != 3:
+        raise DimensionError(f"{name}: expected shape (R, P, N) of steady-state periods, got {arr.shape}; "
+                             "reshape records with fblin.ident.steady_state_periods")
+    if arr.shape[2] < 2:
+        raise DimensionError(f"{name}: expected N >= 2 samples per period, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise IdentificationError(f"{name}: non-finite value (NaN or inf) at index {tuple(int(i) for i in bad)}; "
+                                  "remove or repair the corrupted samples")
+    return arr
+
+
+def _records(u: Any, y: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Validate a pair of (R, P, N) arrays of steady-state periods."""
+    ua, ya = _periods(u, "u"), _periods(y, "y")
+    if ua.shape != ya.shape:
+        raise DimensionError(f"u and y: shapes differ, {ua.shape} and {ya.shape}; both must be (R, P, N) "
+                             "with the same realisations, periods and samples")
+    return ua, ya
+
+
+def _dft(x: np.ndarray) -> np.ndarray:
+    """Orthonormal DFT of each period, lines 0..N//2 (last axis)."""
+    return np.fft.rfft(x, axis=-1, norm="ortho")
+
+
+def _lines_arg(lines: Any, name: str, N: int) -> np.ndarray:
+    arr = np.asarray(lines)
+    if arr.ndim != 1 or (arr.size and not np.issubdtype(arr.dtype, np.integer)):
+        raise DimensionError(f"{name}: expected a 1-D array of integer DFT line indices, got {arr!r}")
+    arr = arr.astype(int)
+    top = (N + 1) // 2 - 1
+    if arr.size and (arr.min() < 1 or arr.max() > top):
+        raise DimensionError(f"{name}: line indices must lie in 1..{top} (no DC, no Nyquist) for N={N}, "
+                             f"got {arr.min()}..{arr.max()}")
+    if np.unique(arr).size != arr.size:
+        raise DimensionError(f"{name}: repeated line indices")
+    return np.sort(arr)
+
+
+def _excited_lines(U: np.ndarray, excited: Any, N: int) -> np.ndarray:
+    """Excited lines: given, or those carrying input power (relative threshold EXCITED_THRESHOLD)."""
+    top = (N + 1) // 2
+    if excited is not None:
+        lines = _lines_arg(excited, "excited", N)
+        if lines.size == 0:
+            raise IdentificationError("excited: no line given")
+    else:
+        power = np.mean(np.abs(U[..., 1:top]) ** 2, axis=(0, 1))
+        peak = power.max(initial=0.0)
+        if peak == 0.0:
+            raise IdentificationError("u: the input has no energy at any line 1..ceil(N/2)-1; "
+                                      "is u the excitation?")
+        lines = np.flatnonzero(power > EXCITED_THRESHOLD * peak) + 1
+    if np.any(np.abs(U[..., lines]) == 0.0):
+        raise IdentificationError("excited: the input DFT is exactly zero at an excited line in some period; "
+                                  "pass the lines the excitation really carries")
+    return lines
+
+
+def _db(power: np.ndarray) -> np.ndarray:
+    with np.errstate(divide="ignore"):
+        return 10.0 * np.log10(power)
+
+
+@dataclass(frozen=True)
+class DistortionSummary:
+    """Levels in a band, in dB relative to the mean output power at the excited lines there.
+
+    ``*_mean_db`` is the power mean over the lines of that category in the band, ``*_max_db``
+    the largest line; ``nan`` where the band holds no line of the category.
+    """
+
+    band: tuple[float, float]
+    response_db: float
+    odd_mean_db: float
+    odd_max_db: float
+    even_mean_db: float
+    even_max_db: float
+    noise_mean_db: float
+    n_excited: int
+    n_odd: int
+    n_even: int
+
+
+@dataclass(frozen=True)
+class DistortionAnalysis:
+    """Output levels (dB) at excited, odd- and even-detection lines, and the noise level.
+
+    Attributes
+    ----------
+    fs : float
+    N, R, P : int
+    excited, odd_detection, even_detection, noise_lines : ndarray of int
+        DFT line indices of each category (``noise_lines``: every line 1..ceil(N/2)-1).
+    input_db, response_db : ndarray
+        Input and output levels at ``excited``.
+    odd_db, even_db : ndarray
+        Output levels at the odd and even detection lines.
+    noise_db : ndarray
+        Noise level of the period-averaged output at ``noise_lines`` (see the module notes);
+        ``-inf`` where the periods are identical.
+    success, status, message
+    """
+
+    fs: float
+    N: int
+    R: int
+    P: int
+    excited: np.ndarray
+    odd_detection: np.ndarray
+    even_detection: np.ndarray
+    noise_lines: np.ndarray
+    input_db: np.ndarray
+    response_db: np.ndarray
+    odd_db: np.ndarray
+    even_db: np.ndarray
+    noise_db: np.ndarray
+    success: bool = True
+    status: int = 0
+    message: str = ""
+
+    def __post_init__(self) -> None:
+        for lines, level, name in ((self.excited, self.response_db, "response_db"),
+                                   (self.excited, self.input_db, "input_db"),
+                                   (self.odd_detection, self.odd_db, "odd_db"),
+                                   (self.even_detection, self.even_db, "even_db"),
+                                   (self.noise_lines, self.noise_db, "noise_db")):
+            if lines.shape != level.shape:
+                raise DimensionError(f"DistortionAnalysis.{name}: shape {level.shape} does not match "
+                                     f"its lines {lines.shape}")
+            lines.setflags(write=False)
+            level.setflags(write=False)
+
+    def _hz(self, lines: np.ndarray) -> np.ndarray:
+        return lines * (self.fs / self.N)
+
+    @property
+    def freq_excited(self) -> np.ndarray:
+        """Frequencies (Hz) of the excited lines."""
+        return self._hz(self.excited)
+
+    @property
+    def freq_odd(self) -> np.ndarray:
+        """Frequencies (Hz) of the odd detection lines."""
+        return self._hz(self.odd_detection)
+
+    @property
+    def freq_even(self) -> np.ndarray:
+        """Frequencies (Hz) of the even detection lines."""
+        return self._hz(self.even_detection)
+
+    @property
+    def freq_noise(self) -> np.ndarray:
+        """Frequencies (Hz) of the noise estimate."""
+        return self._hz(self.noise_lines)
+
+    def summary(self, band: tuple[float, float] | None = None) -> DistortionSummary:
+        """Mean and maximum odd/even distortion and noise in ``band`` (Hz), relative to the response.
+
+        Parameters
+        ----------
+        band : (f1, f2), optional
+            Inclusive band in Hz; default: from the lowest to the highest excited line.
+
+        Raises
+        ------
+        IdentificationError
+            The band is reversed or holds no excited line.
+        """
+        if band is None:
+            band = (float(self.freq_excited[0]), float(self.freq_excited[-1]))
+        f1, f2 = float(band[0]), float(band[1])
+        if not f1 <= f2:
+            raise IdentificationError(f"band: expected (f1, f2) with f1 <= f2, got {band}")
+        tol = 1e-9 * self.fs / self.N
+
+        def pick(lines: np.ndarray, level: np.ndarray) -> np.ndarray:
+            f = self._hz(lines)
+            return level[(f >= f1 - tol) & (f <= f2 + tol)]
+
+        resp = pick(self.excited, self.response_db)
+        if resp.size == 0:
+            raise IdentificationError(f"band: [{f1}, {f2}] Hz holds no excited line; the excited lines span "
+                                      f"{self.freq_excited[0]:g}..{self.freq_excited[-1]:g} Hz")
+        ref = _db(np.mean(10.0 ** (resp / 10.0)))
+        odd, even, noise = (pick(self.odd_detection, self.odd_db), pick(self.even_detection, self.even_db),
+                            pick(self.noise_lines, self.noise_db))
+
+        def mean(level: np.ndarray) -> float:
+            return float(_db(np.mean(10.0 ** (level / 10.0))) - ref) if level.size else math.nan
+
+        def peak(level: np.ndarray) -> float:
+            return float(level.max() - ref) if level.size else math.nan
+
+        return DistortionSummary(band=(f1, f2), response_db=float(ref), odd_mean_db=mean(odd),
+                                 odd_max_db=peak(odd), even_mean_db=mean(even), even_max_db=peak(even),
+                                 noise_mean_db=mean(noise), n_excited=int(resp.size), n_odd=int(odd.size),
+                                 n_even=int(even.size))
+
+
+def distortion_analysis(u: Any, y: Any, *, fs: float = 1.0, excited: Any = None,
+                        odd_detection: Any = None, even_detection: Any = None) -> DistortionAnalysis:
+    r"""Nonparametric analysis of the odd and even nonlinear distortions and the noise (Fig. 5-6).
+
+    Parameters
+    ----------
+    u, y : array_like, shape (R, P, N)
+        Input and output, steady-state periods (:func:`steady_state_periods`).
+    fs : float, default 1.0
+        Sample rate in Hz (only scales the frequency axis).
+    excited : array_like of int, optional
+        Excited DFT lines (e.g. ``Multisine.excited``); default: lines whose mean input power
+        exceeds ``EXCITED_THRESHOLD`` times the largest.
+    odd_detection, even_detection : array_like of int, optional
+        Detection lines; default: every non-excited odd (even) line in 1..ceil(N/2)-1, which
+        includes the distortions beyond the band.  The odd/even reading assumes an odd
+        multisine (all excited lines odd) and an even N.
+
+    Returns
+    -------
+    DistortionAnalysis
+        Levels in dB (see the module notes for the averaging and the noise scaling) with a
+        :meth:`~DistortionAnalysis.summary` per band.
+
+    Raises
+    ------
+    DimensionError
+        ``u``/``y`` not (R, P, N) or of different shapes, ``P < 2``, bad line indices.
+    IdentificationError
+        NaN/inf in the data, an input without energy.
+
+    Notes
+    -----
+    The noise variance needs the period-to-period variation, so ``P >= 2``.
+
+    References
+    ----------
+    Schoukens, Vaes & Pintelon (2016), "Nonparametric analysis of nonlinear distortions";
+    Pintelon & Schoukens (2012), §3.4 and §4.3.
+    """
+    ua, ya = _records(u, y)
+    R, P, N = ua.shape
+    if P < 2:
+        raise DimensionError(f"u, y: the noise level needs at least 2 steady-state periods, got P={P}; "
+                             "measure more periods (or drop fewer as transient)")
+    if not (math.isfinite(float(fs)) and float(fs) > 0):
+        raise IdentificationError(f"fs: expected a positive finite sample rate, got {fs!r}")
+    U, Y = _dft(ua), _dft(ya)
+    exc = _excited_lines(U, excited, N)
+    free = np.setdiff1d(np.arange(1, (N + 1) // 2), exc)
+    odd = free[free % 2 == 1] if odd_detection is None else _lines_arg(odd_detection, "odd_detection", N)
+    even = free[free % 2 == 0] if even_detection is None else _lines_arg(even_detection, "even_detection", N)
+    Ym = Y.mean(axis=1)  # (R, lines)
+    out_power = np.mean(np.abs(Ym) ** 2, axis=0)
+    noise_power = np.mean(np.var(Y, axis=1, ddof=1), axis=0) / P  # np.var of complex: E|.-mean|^2
+    in_power = np.mean(np.abs(U.mean(axis=1)) ** 2, axis=0)
+    lines = np.arange(1, (N + 1) // 2)
+    msg = (f"R={R} realisation(s) x P={P} periods, N={N}: {exc.size} excited, {odd.size} odd and "
+           f"{even.size} even detection lines")
+    return DistortionAnalysis(fs=float(fs), N=N, R=R, P=P, excited=exc, odd_detection=odd,
+                              even_detection=even, noise_lines=lines, input_db=_db(in_power[exc]),
+                              response_db=_db(out_power[exc]), odd_db=_db(out_power[odd]),
+                              even_db=_db(out_power[even]), noise_db=_db(noise_power[lines]), message=msg)
