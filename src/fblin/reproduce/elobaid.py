@@ -43,9 +43,12 @@ What was measured (full run; the claims state it and check it):
   δ ≤ 0.1 (up to 3.4× at δ = 0.25);
 * emulation loses stability as δ grows: its ideal chain loop reaches :math:`\rho = 1` at
   δ = 0.25, the plant loop at δ ≈ 0.28, and the tracking error jumps by three orders of
-  magnitude between δ = 0.25 and 0.3, while the redesigned loop stays stable (:math:`\rho < 0.95`)
+  magnitude between δ = 0.25 and 0.3 (the run stays bounded but oscillates, error up to 6),
+  while the redesigned loop stays stable (chain :math:`\rho = e^{-4\delta}`; plant loop
+  :math:`\rho \le 0.96`, above :math:`e^{-4\delta}` at large δ, 0.42 against 0.30 at δ = 0.3)
   with an error below 0.02;
-* the corrected redesign is :math:`O(\delta^2)` and 10–130× better than the redesign.
+* the corrected redesign is :math:`O(\delta^2)` and 10–135× better than the redesign
+  (the ratio grows as δ shrinks).
 
 References
 ----------
@@ -335,11 +338,14 @@ def _figures(out_dir: Path, orders: Any, data: dict[str, Any], s: _Settings) -> 
                "runs": {k: (runs[k][j]["t"], runs[k][j]["y"]) for k in SCHEMES}} for j in cols]
     figs.append(tracking_time_figure(
         out_dir / "tracking_time.png", panels, y_limits=(-1.5, 1.5),
-        title=f"tracking $y_d = 0.5\\sin t$ from $x_0 = 0$ (outputs beyond the axes: see the error)"))
+        title="tracking $y_d = 0.5\\sin t$ from $x_0 = 0$ (outputs beyond the axes: see the error)"))
+
+    def finite(values: dict[str, np.ndarray]) -> dict[str, np.ndarray]:  # a stopped run is not drawn
+        return {k: np.where(np.isfinite(v), v, np.nan) for k, v in values.items()}
+
     figs.append(tracking_vs_delta_figure(
-        out_dir / "tracking_vs_delta.png", d, {k: np.where(np.isfinite(v), v, np.nan) for k, v in data["e_max"].items()},
-        data["rho_plant"], rms_error={k: np.where(np.isfinite(v), v, np.nan) for k, v in data["e_rms"].items()},
-        chain_spectral_radius=data["rho_chain"],
+        out_dir / "tracking_vs_delta.png", d, finite(data["e_max"]), data["rho_plant"],
+        rms_error=finite(data["e_rms"]), chain_spectral_radius=data["rho_chain"],
         title=f"tracking $y_d = 0.5\\sin t$ (error over $t \\geq {s.settle:g}$) and stability against $\\delta$"))
     return tuple(figs)
 
