@@ -209,7 +209,7 @@ def tracking_vs_delta_figure(path: str | Path, deltas: Any, max_error: Mapping[s
     ax_r.axhline(1.0, color="k", linewidth=1, linestyle=":", label="stability limit $\\rho = 1$")
     ax_r.set_xlabel("sample time $\\delta$")
     ax_r.set_ylabel("spectral radius $\\rho$")
-    ax_r.set_title("closed-loop spectral radius")
+    ax_r.set_title("closed-loop spectral radius (solid: plant loop at $y_d = 0$; dashed: ideal chain)", fontsize=9)
     ax_r.grid(True, alpha=0.3)
     ax_r.legend(fontsize=7, loc="upper left")
     if title:
