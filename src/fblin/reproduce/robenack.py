@@ -242,11 +242,10 @@ def run_arm(out_dir: Path, *, quick: bool = False) -> Reproduction:
         "controllers": speed, "max_distance_exact_first": d_ef, "max_distance_exact_zeroth": d_ez,
         "order_by_t_below_1e-6": sorted(t6, key=t6.get),
         "issue_expected_zeroth_faster_than_lti": bool(t6["zeroth_order"] < t6["lti"]),
-        "origin_loop_poles": {"zeroth_order": poles_zo, "lti": poles_lti},
+        "origin_loop_poles_re_im": {k: [[float(p.real), float(p.imag)] for p in v]
+                                    for k, v in (("zeroth_order", poles_zo), ("lti", poles_lti))},
         "zeroth_vs_first": _closeness(runs), "runtime_s": time.perf_counter() - started,
     }
-    metrics["origin_loop_poles"] = {k: [[float(p.real), float(p.imag)] for p in v]
-                                    for k, v in metrics["origin_loop_poles"].items()}
     claims_t = tuple(claims)
     write_metrics(out_dir, "robenack-arm", metrics, claims_t)
     return Reproduction("robenack-arm", out_dir, claims_t, metrics, (fig2, fig3))
