@@ -104,11 +104,8 @@ def test_cli_reproduce_arm_quick(tmp_path, capsys):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name, figs", [("robenack-arm", ARM_FIGS), ("robenack-crane", CRANE_FIGS)])
-def test_full_runs(tmp_path, request, name, figs):
-    """Paper-scale runs (about 10 s each).  The project's pytest options do not deselect ``slow``
-    by default yet, so this test skips itself unless the marker is selected (``-m slow``)."""
-    if "slow" not in (request.config.getoption("markexpr") or ""):
-        pytest.skip("paper-scale run; select it with -m slow")
+def test_full_runs(tmp_path, name, figs):
+    """Paper-scale runs (about 10 s each); deselected by default, run with ``-m slow``."""
     rep = run(name, tmp_path)
     m = _check_files(rep, figs)
     assert m["quick"] is False
