@@ -52,6 +52,13 @@ def _style(scheme: str, labels: Mapping[str, str]) -> tuple[str, str]:
     return labels.get(scheme, scheme), SCHEME_COLOUR.get(scheme, "tab:gray")
 
 
+def _no_minor_labels(ax: Any) -> None:
+    """No labels at the minor ticks of a log δ axis (they overlap when δ spans less than a decade)."""
+    from matplotlib.ticker import NullFormatter
+
+    ax.xaxis.set_minor_formatter(NullFormatter())
+
+
 def _save(fig: Any, path: str | Path) -> Path:
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -103,6 +110,7 @@ def matching_orders_figure(path: str | Path, deltas: Any, errors: Mapping[str, A
             ax.loglog(d, 0.25 * top * (d / d[-1]) ** p, "k--", linewidth=1, alpha=0.6)
             ax.annotate(f"$\\propto\\delta^{p}$", (d[-1], 0.25 * top), xytext=(4, -2), textcoords="offset points",
                         fontsize=8, va="top")
+        _no_minor_labels(ax)
         ax.set_xlabel("sample time $\\delta$")
         ax.set_ylabel(f"largest one-step error, coordinate {i + 1}")
         ax.set_title(f"coordinate $i = {i + 1}$ (dashed: reference slopes)")
@@ -195,6 +203,7 @@ def tracking_vs_delta_figure(path: str | Path, deltas: Any, max_error: Mapping[s
         if rms_error is not None and k in rms_error:
             ax_e.loglog(d, np.asarray(rms_error[k], dtype=float), "s:", color=colour, markersize=4,
                         alpha=0.7, label=f"{label}: RMS")
+    _no_minor_labels(ax_e)
     ax_e.set_xlabel("sample time $\\delta$")
     ax_e.set_ylabel("steady tracking error $|y - y_d|$")
     ax_e.set_title("tracking error")
