@@ -33,15 +33,10 @@ the DFT leakage free, so a linear system puts nothing on the detection lines.
 
 References
 ----------
-J. Schoukens, M. Vaes and R. Pintelon, "Linear system identification in a nonlinear setting:
-nonparametric analysis of the nonlinear distortions and their impact on the best linear
-approximation", IEEE Control Systems Magazine 36(3), 38-69, 2016.
-
-R. Pintelon and J. Schoukens, *System Identification: A Frequency Domain Approach*, 2nd ed.,
-Wiley-IEEE Press, 2012, ch. 3-4.
-
-M. Floren et al., "Feedback linearisation of mechanical systems using data-driven models",
-§4.1 and Figs. 5-6.
+Schoukens, Vaes & Pintelon, IEEE Control Systems Magazine 36(3), 38-69, 2016, the
+sections on the nonparametric distortion analysis; Pintelon & Schoukens, *System
+Identification: A Frequency Domain Approach*, 2nd ed., 2012, ch. 3-4 (full entries in
+:mod:`fblin.ident.multisine`); Floren et al., §4.1 and Figs. 5-6.
 """
 
 from __future__ import annotations
@@ -53,7 +48,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import DimensionError
-from .multisine import IdentificationError
+from .multisine import IdentificationError, _positive_int
 
 __all__ = ["DistortionAnalysis", "DistortionSummary", "distortion_analysis", "steady_state_periods"]
 
@@ -93,10 +88,8 @@ def steady_state_periods(x: Any, N: int, *, n_transient: int = 0) -> np.ndarray:
         arr = arr[None, :]
     if arr.ndim != 2:
         raise DimensionError(f"x: expected shape (n_samples,) or (R, n_samples), got {arr.shape}")
-    if isinstance(N, bool) or not isinstance(N, (int, np.integer)) or N < 2:
-        raise DimensionError(f"N: expected an integer number of samples per period >= 2, got {N!r}")
-    if isinstance(n_transient, bool) or not isinstance(n_transient, (int, np.integer)) or n_transient < 0:
-        raise DimensionError(f"n_transient: expected an integer >= 0, got {n_transient!r}")
+    N = _positive_int(N, "N", 2, "give the samples per period")
+    n_transient = _positive_int(n_transient, "n_transient", 0, "use 0 to keep every period")
     n = arr.shape[1]
     if n % N:
         raise DimensionError(f"x: {n} samples is not an integer number of periods of N={N} "
