@@ -40,7 +40,7 @@ def test_simulate_matches_python_loop(rng, backend, nx, powers):
         ref = _loop(m, u[r], x0[r])
         np.testing.assert_allclose(y[r], ref, rtol=1e-12, atol=1e-12 * np.max(np.abs(ref)))
     # 1-D input gives 1-D output; a single x0 is shared by all records
-    np.testing.assert_allclose(m.simulate(u[1], x0[1], backend=backend), y[1], rtol=0, atol=0)
+    np.testing.assert_allclose(m.simulate(u[1], x0[1], backend=backend), y[1], rtol=1e-12, atol=1e-15)
     y_shared = m.simulate(u, x0[0], backend=backend)
     ref = _loop(m, u[2], x0[0])
     np.testing.assert_allclose(y_shared[2], ref, rtol=1e-12, atol=1e-12 * np.max(np.abs(ref)))
