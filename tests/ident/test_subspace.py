@@ -154,14 +154,14 @@ def test_white_noise_weights_constant_equal_unweighted(rng):
 
 
 def test_refinement_lowers_weighted_cost(rng):
-    """Levenberg-Marquardt refinement never increases the weighted output error."""
+    """Levenberg-Marquardt refinement lowers the weighted output error of the subspace estimate."""
     f = (np.arange(100) + 0.5) / 200
     sigma = _coloured(f)
     G = frf(A2, B2, C2, 0.0, f, 1.0) + circular_noise(rng, sigma)
-    plain = subspace(f, G, order=2, ts=1.0, weights=sigma ** 2, r=3)
-    ref = subspace(f, G, order=2, ts=1.0, weights=sigma ** 2, r=3, refine=True)
-    assert ref.fit_error <= plain.fit_error * (1 + 1e-12)
-    assert ref.refined == ("refined by Levenberg-Marquardt" in ref.message)
+    plain = subspace(f, G, order=2, ts=1.0, weights=sigma ** 2)
+    ref = subspace(f, G, order=2, ts=1.0, weights=sigma ** 2, refine=True)
+    assert ref.refined and "refined by Levenberg-Marquardt" in ref.message
+    assert ref.fit_error < plain.fit_error  # observed 1.65e-3 vs 1.67e-3
 
 
 # ------------------------------------------------------------------------------------------ stability
@@ -198,11 +198,8 @@ def test_enforce_stability_on_noisy_lightly_damped_data(rng):
     A = np.array([[2 * p.real, -abs(p) ** 2], [1.0, 0.0]])
     f = np.linspace(0.0, 0.5, 30)
     G0 = frf(A, np.array([1.0, 0.0]), np.array([0.0, 1.0]), 0.0, f, 1.0)
-    for _ in range(50):  # the first few realisations suffice; bounded for determinism
-        G = G0 + circular_noise(rng, np.full(f.size, 3.0))
-        plain = subspace(f, G, order=4, ts=1.0)
-        if not plain.stable:
-            break
+    G = G0 + circular_noise(rng, np.full(f.size, 3.0))
+    plain = subspace(f, G, order=4, ts=1.0)  # max |eig| = 1.0031 with the fixture's seed
     assert not plain.stable and plain.status == 2
     fixed = subspace(f, G, order=4, ts=1.0, enforce_stability=True)
     assert fixed.stable and fixed.status == 1 and fixed.reflected >= 1

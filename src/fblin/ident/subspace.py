@@ -514,14 +514,13 @@ def subspace(freq: ArrayLike, G: ArrayLike, *, order: int, ts: float, weights: A
     refined = False
     if refine:
         Ar, Br, Cr, Dr, ok = _refine(A_hat, B_hat, C_hat, D_hat, z, g, sigma, fit_d, max_nfev)
-        if ok and enforce_stability and np.max(np.abs(np.linalg.eigvals(Ar))) >= 1.0:
-            ok = False
+        if not ok:
+            notes.append("Levenberg-Marquardt refinement did not lower the cost; subspace estimate kept")
+        elif enforce_stability and np.max(np.abs(np.linalg.eigvals(Ar))) >= 1.0:
             notes.append("Levenberg-Marquardt refinement rejected: it made the model unstable")
-        if ok:
+        else:
             A_hat, B_hat, C_hat, D_hat, refined = Ar, Br, Cr, Dr, True
             notes.append("refined by Levenberg-Marquardt on the weighted output error")
-        elif not any("refinement rejected" in s for s in notes):
-            notes.append("Levenberg-Marquardt refinement did not lower the cost; subspace estimate kept")
 
     rho = float(np.max(np.abs(np.linalg.eigvals(A_hat))))
     stable = rho < 1.0
