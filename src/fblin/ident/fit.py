@@ -474,8 +474,8 @@ def fit_nlss(
     --------
     >>> import numpy as np
     >>> true = NLSSModel(A=[[0.9, 0.2], [-0.2, 0.9]], B=[1.0, 0.5], C=[1.0, 0.0],
-    ...                  E=[[0.3], [-0.2]], zeta_powers=(3,), ts=0.01)
-    >>> u = np.random.default_rng(1).normal(size=400)
+    ...                  E=[[-0.3], [0.2]], zeta_powers=(3,), ts=0.01)
+    >>> u = 0.5 * np.random.default_rng(1).normal(size=400)
     >>> est = fit_nlss(u, true.simulate(u), nx=2, ts=0.01, zeta_powers=(3,))
     >>> bool(est.fit_info.rel_rms_total < 1e-8)
     True
