@@ -26,6 +26,7 @@ from .autodiff import UnsupportedFunctionError as UnsupportedFunctionError
 from .autodiff import compile_expressions as compile_expressions
 from .exceptions import DimensionError as DimensionError
 from .exceptions import FblinError as FblinError
+from .exceptions import IdentificationError as IdentificationError
 from .exceptions import MissingDependencyError as MissingDependencyError
 from .exceptions import ModelFileError as ModelFileError
 from .exceptions import NotFoundError as NotFoundError

@@ -19,6 +19,7 @@ __all__ = [
     "MissingDependencyError",
     "SimulationError",
     "NotFoundError",
+    "IdentificationError",
 ]
 
 
@@ -60,3 +61,7 @@ class SimulationError(FblinError, RuntimeError):
 
 class NotFoundError(FblinError, LookupError):
     """A construction (inverse map, PDE solution, flat output) was not found."""
+
+
+class IdentificationError(FblinError, ValueError):
+    """Excitation settings or measured data cannot be used for identification (band, RMS, NaN, periods)."""

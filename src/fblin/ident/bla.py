@@ -50,7 +50,7 @@ import numpy as np
 
 from ..exceptions import DimensionError
 from .distortion import _dft, _excited_lines, _records
-from .multisine import IdentificationError
+from ..exceptions import IdentificationError
 
 __all__ = ["BLA", "bla"]
 

@@ -48,7 +48,8 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import DimensionError
-from .multisine import IdentificationError, _positive_int
+from ..exceptions import IdentificationError
+from .multisine import _positive_int
 
 __all__ = ["DistortionAnalysis", "DistortionSummary", "distortion_analysis", "steady_state_periods"]
 

@@ -44,13 +44,9 @@ from typing import Literal
 
 import numpy as np
 
-from ..exceptions import DimensionError, FblinError
+from ..exceptions import DimensionError, IdentificationError
 
 __all__ = ["IdentificationError", "Multisine", "multisine"]
-
-
-class IdentificationError(FblinError, ValueError):
-    """An excitation parameter or a measured record cannot be used (band, RMS, NaN, periods)."""
 
 
 def _positive_int(value: object, name: str, minimum: int, hint: str) -> int:

@@ -84,7 +84,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..exceptions import DimensionError, FblinError
+from ..exceptions import DimensionError, IdentificationError
 
 __all__ = ["SubspaceError", "SubspaceResult", "subspace"]
 
@@ -97,7 +97,7 @@ STATUS_STABILISED = 1
 STATUS_UNSTABLE = 2
 
 
-class SubspaceError(FblinError, ValueError):
+class SubspaceError(IdentificationError):
     """Invalid data or settings for :func:`subspace` (value, not shape, is wrong)."""
 
 
