@@ -145,7 +145,7 @@ def test_diverging_init_is_an_error(rng):
     ({"u": np.r_[np.inf, np.ones(99)]}, "NaN or inf"),
     ({"u": np.zeros((2, 2, 25))}, "shape"),
     ({"zeta_powers": ()}, "at least one"),
-    ({"zeta_powers": (3.5,)}, "integers"),
+    ({"zeta_powers": (3.5,)}, "an integer"),
     ({"nx": 0}, "nx"),
     ({"nx": 2.0}, "nx"),
     ({"ts": -1.0}, "ts"),

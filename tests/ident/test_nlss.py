@@ -133,8 +133,9 @@ def test_floren_table_b4_sine_is_stable():
     ({"E": [[1.0], [0.0]]}, "E: expected shape"),
     ({"E": [[np.nan, 0.0], [0.0, 0.0]]}, "E: every entry must be finite"),
     ({"zeta_powers": ()}, "zeta_powers: expected at least one"),
-    ({"zeta_powers": ("a", 3)}, "zeta_powers: expected integers"),
-    ({"zeta_powers": (2.5, 3)}, "zeta_powers: expected integers"),
+    ({"zeta_powers": ("a", 3)}, "zeta_powers: expected an integer"),
+    ({"zeta_powers": (2.5, 3)}, "zeta_powers: expected an integer"),
+    ({"zeta_powers": (True, 3)}, "zeta_powers: expected an integer"),
     ({"zeta_powers": (1, 3)}, "zeta_powers: power 1"),
     ({"zeta_powers": (3, 3)}, "distinct"),
     ({"zeta_powers": "23"}, "zeta_powers"),
@@ -159,7 +160,7 @@ def test_bad_simulate_input():
         m.simulate(np.zeros((3, 5)), np.zeros((2, 2)))
     with pytest.raises(DimensionError, match="backend"):
         m.simulate(np.zeros(5), backend="fortran")
-    with pytest.raises(FblinError, match="k: expected"):
+    with pytest.raises(FblinError, match="k: expected an integer"):
         m.markov(-1)
 
 

@@ -72,7 +72,6 @@ L. Ljung, *System Identification: Theory for the User*, 2nd ed., 1999, §4.2 (AR
 from __future__ import annotations
 
 import math
-import operator
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -81,7 +80,7 @@ import scipy.linalg
 import scipy.optimize
 
 from ..exceptions import DimensionError, SimulationError
-from .nlss import NLSSModel, _as_input, _powers
+from .nlss import NLSSModel, _as_input, _count, _positive_float, _powers
 
 __all__ = ["FitInfo", "ErrorSpectrum", "fit_nlss", "relative_rms_error", "error_spectrum"]
 
@@ -236,28 +235,6 @@ def error_spectrum(y: Any, y_hat: Any, *, fs: float) -> ErrorSpectrum:
     with np.errstate(divide="ignore"):
         db = 20.0 * np.log10(mag)
     return ErrorSpectrum(freq=np.fft.rfftfreq(N, 1.0 / fs), output_db=db[0], error_db=db[1])
-
-
-def _positive_float(value: Any, name: str) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise DimensionError(f"{name}: expected a positive number, got {value!r}") from None
-    if not (math.isfinite(out) and out > 0):
-        raise DimensionError(f"{name}: expected a positive finite number, got {value!r}")
-    return out
-
-
-def _count(value: Any, name: str, minimum: int) -> int:
-    if isinstance(value, (bool, np.bool_)):
-        raise DimensionError(f"{name}: expected an integer >= {minimum}, got {value!r}")
-    try:
-        out = operator.index(value)
-    except TypeError:
-        raise DimensionError(f"{name}: expected an integer >= {minimum}, got {value!r}") from None
-    if out < minimum:
-        raise DimensionError(f"{name}: expected an integer >= {minimum}, got {out}")
-    return int(out)
 
 
 # ------------------------------------------------------------------------------------------------ linear initialisation

@@ -243,17 +243,34 @@ def _finite_matrix(value: Any, name: str, shape: tuple[int, ...], hint: str) -> 
     return arr
 
 
+def _positive_float(value: Any, name: str) -> float:
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise DimensionError(f"{name}: expected a positive number, got {value!r}") from None
+    if not (math.isfinite(out) and out > 0):
+        raise DimensionError(f"{name}: expected a positive finite number, got {value!r}")
+    return out
+
+
+def _count(value: Any, name: str, minimum: int) -> int:
+    if isinstance(value, (bool, np.bool_)):
+        raise DimensionError(f"{name}: expected an integer >= {minimum}, got {value!r}")
+    try:
+        out = operator.index(value)
+    except TypeError:
+        raise DimensionError(f"{name}: expected an integer >= {minimum}, got {value!r}") from None
+    if out < minimum:
+        raise DimensionError(f"{name}: expected an integer >= {minimum}, got {out}")
+    return int(out)
+
+
 def _powers(value: Any) -> tuple[int, ...]:
     if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
         raise DimensionError(f"zeta_powers: expected a non-empty sequence of integers >= 2, got {value!r}")
     out = []
     for p in value:
-        if isinstance(p, (bool, np.bool_)):
-            raise DimensionError(f"zeta_powers: expected integers >= 2, got the boolean {p!r}")
-        try:
-            q = operator.index(p)
-        except TypeError:
-            raise DimensionError(f"zeta_powers: expected integers >= 2 (the monomials y**p), got {p!r}") from None
+        q = _count(p, "zeta_powers", 0)
         if q < 2:
             raise DimensionError(
                 f"zeta_powers: power {q} is not allowed; use p >= 2 (p = 1 would duplicate the linear "
@@ -352,12 +369,7 @@ class NLSSModel:
         set_(self, "E", _finite_matrix(self.E, "E", (nx, len(powers)),
                                        f"E needs one column per power in zeta_powers={powers}"))
         set_(self, "zeta_powers", powers)
-        try:
-            ts = float(self.ts)
-        except (TypeError, ValueError):
-            raise DimensionError(f"ts: expected a positive sample time in seconds, got {self.ts!r}") from None
-        if not (math.isfinite(ts) and ts > 0):
-            raise DimensionError(f"ts: expected a positive finite sample time in seconds, got {self.ts!r}")
+        ts = _positive_float(self.ts, "ts")
         set_(self, "ts", ts)
 
     # -------------------------------------------------------------------------------- sizes, invariants
@@ -398,12 +410,7 @@ class NLSSModel:
         return self._markov(k, self.E)
 
     def _markov(self, k: int, M: np.ndarray) -> np.ndarray:
-        try:
-            k = operator.index(k)
-        except TypeError:
-            raise DimensionError(f"k: expected a non-negative integer, got {k!r}") from None
-        if k < 0:
-            raise DimensionError(f"k: expected a non-negative integer, got {k}")
+        k = _count(k, "k", 0)
         out = np.empty((k, M.shape[1]))
         v = M.copy()
         for j in range(k):

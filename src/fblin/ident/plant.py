@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import DimensionError, SimulationError
-from .nlss import _as_input
+from .nlss import _as_input, _positive_float
 
 __all__ = ["duffing_response", "DUFFING_TABLE_1"]
 
@@ -120,12 +120,7 @@ def duffing_response(
     from ..systems.model_file import load_model
 
     U = _as_input(u, "u")
-    try:
-        fs = float(fs)
-    except (TypeError, ValueError):
-        raise DimensionError(f"fs: expected a positive sampling frequency in Hz, got {fs!r}") from None
-    if not (math.isfinite(fs) and fs > 0):
-        raise DimensionError(f"fs: expected a positive finite sampling frequency in Hz, got {fs!r}")
+    fs = _positive_float(fs, "fs")
     if snr_db is not None:
         try:
             snr_db = float(snr_db)
