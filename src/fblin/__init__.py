@@ -19,6 +19,7 @@ cli/       the ``fblin`` command
 
 from . import control as control
 from . import digital as digital
+from . import ident as ident
 from . import sim as sim
 from .autodiff import CompilerError as CompilerError
 from .autodiff import TaylorLie as TaylorLie

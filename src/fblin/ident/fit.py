@@ -76,8 +76,6 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
-import scipy.linalg
-import scipy.optimize
 
 from ..exceptions import DimensionError, SimulationError
 from .nlss import NLSSModel, _as_input, _count, _positive_float, _powers
@@ -264,6 +262,8 @@ def _arx_init(U: np.ndarray, Y: np.ndarray, nx: int) -> tuple[np.ndarray, np.nda
 def _balance(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Square-root balanced realisation of a stable, minimal (A, B, C); unchanged otherwise."""
     try:
+        import scipy.linalg  # lazy: keeps `import fblin` fast
+
         Wc = scipy.linalg.solve_discrete_lyapunov(A, np.outer(B, B))
         Wo = scipy.linalg.solve_discrete_lyapunov(A.T, np.outer(C, C))
         Lc = np.linalg.cholesky((Wc + Wc.T) / 2)
@@ -358,7 +358,7 @@ class _Problem:
         return J / self.scale
 
     def solve(self, theta0: np.ndarray, free: np.ndarray, max_nfev: int,
-              options: dict[str, Any]) -> tuple[np.ndarray, scipy.optimize.OptimizeResult]:
+              options: dict[str, Any]) -> tuple[np.ndarray, Any]:
         def fun(t: np.ndarray) -> np.ndarray:
             full = theta0.copy()
             full[free] = t
@@ -371,6 +371,8 @@ class _Problem:
 
         kw = {"method": "trf", "x_scale": "jac", "ftol": 1e-12, "xtol": 1e-12, "gtol": 1e-12}
         kw.update(options)
+        import scipy.optimize  # lazy: keeps `import fblin` fast
+
         res = scipy.optimize.least_squares(fun, theta0[free], jac=jac, max_nfev=max_nfev, **kw)
         out = theta0.copy()
         out[free] = res.x
