@@ -62,7 +62,7 @@ def emit_body(
     for g, group in enumerate(groups):
         for j, s in enumerate(group):
             dummies[s] = sp.Symbol(f"a{g}[{j}]")
-    body_exprs = [sp.sympify(e).xreplace(dummies) for e in exprs]
+    body_exprs = [sp.sympify(e, strict=True).xreplace(dummies) for e in exprs]
     temps = sp.numbered_symbols("t_")
     replacements, reduced = sp.cse(body_exprs, symbols=temps, order="none")
     printer = _Printer({"strict": True})

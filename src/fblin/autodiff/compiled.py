@@ -84,7 +84,7 @@ class CompiledExpressions:
         *,
         use_cache: bool = True,
     ) -> None:
-        exprs = [sp.sympify(e) for e in exprs]
+        exprs = [sp.sympify(e, strict=True) for e in exprs]
         if not exprs:
             raise DimensionError("exprs: expected at least one expression, got none")
         if params:

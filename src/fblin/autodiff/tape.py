@@ -327,7 +327,7 @@ def build_tape(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol]) -> Tape:
     ['axpby', 'mul', 'sincos']
     """
     builder = _Builder(states)
-    replacements, reduced = sp.cse([sp.sympify(e) for e in exprs], order="none")
+    replacements, reduced = sp.cse([sp.sympify(e, strict=True) for e in exprs], order="none")
     for sym, sub in replacements:
         builder.memo[sym] = builder.convert(sub)
         builder.live.add(sym)

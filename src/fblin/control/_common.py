@@ -118,7 +118,7 @@ def evaluator(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol], params: Map
     """One numeric callable for ``exprs``: ``(n,) -> (k,)``, ``(B, n) -> (B, k)`` (see the module notes)."""
     if backend not in ("auto", "c", "numpy"):
         raise DimensionError(f"backend: expected 'auto', 'c' or 'numpy', got {backend!r}")
-    exprs = [sp.sympify(e) for e in exprs]
+    exprs = [sp.sympify(e, strict=True) for e in exprs]
     if backend in ("auto", "c"):
         from ..autodiff import CompilerError, compile_expressions
         from ..autodiff.ccompile import find_compiler

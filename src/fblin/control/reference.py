@@ -204,10 +204,10 @@ def flat_reference(system: AffineSystem, y_ref: Any) -> Reference:
     for _ in range(n):
         ys.append(sp.diff(ys[-1], TIME))
     to_t = dict(zip(nf.z, ys[:n]))
-    x_star = [sp.sympify(e).subs(to_t).subs(params) for e in nf.inverse.expr]
+    x_star = [sp.sympify(e, strict=True).subs(to_t).subs(params) for e in nf.inverse.expr]
     on_ref = dict(zip(system.states, x_star))
-    alpha = sp.sympify(nf.alpha.expr).subs(params).subs(on_ref)
-    beta = sp.sympify(nf.beta.expr).subs(params).subs(on_ref)
+    alpha = sp.sympify(nf.alpha.expr, strict=True).subs(params).subs(on_ref)
+    beta = sp.sympify(nf.beta.expr, strict=True).subs(params).subs(on_ref)
     u_star = (ys[n] - alpha) / beta
     free = (set().union(*(e.free_symbols for e in x_star)) | u_star.free_symbols) - {TIME}
     if free:

@@ -245,7 +245,7 @@ class ExactTracking(AbstractTrackingMethod):
                     "omega = e_n^T R^-1, or give flat_output="
                 )
             lam = res.flat_output.expr
-        lam = sp.sympify(lam)
+        lam = sp.sympify(lam, strict=True)
         lie = lie_derivatives(lam, system.f, states, n)
         g = system.g[:, 0]
         lg = [lie_derivatives(e, g, states, 1)[1] for e in lie[:n]]
@@ -353,7 +353,7 @@ def _omega_rows(system: AffineSystem, derivatives: str, backend: Backend) -> tup
     sysn = system.subs()
     _, omega = _omega_symbolic(system)
     if derivatives == "auto":
-        poly = all(sp.sympify(e).is_polynomial(*sysn.states) for e in omega)
+        poly = all(sp.sympify(e, strict=True).is_polynomial(*sysn.states) for e in omega)
         derivatives = "symbolic" if poly else "taylor"
     if derivatives == "symbolic":
         rows = [sp.Matrix(omega)]

@@ -69,7 +69,7 @@ def reference_from_expr(expr: Any, t: sp.Symbol, order: int) -> Callable[[float]
     >>> reference_from_expr(sp.sin(t), t, 2)(0.0)
     array([ 0.,  1., -0.])
     """
-    e = sp.sympify(expr)
+    e = sp.sympify(expr, strict=True)
     extra = e.free_symbols - {t}
     if extra:
         raise DimensionError(f"expr: the reference may depend on {t} only, it also has {sorted(map(str, extra))}")

@@ -70,6 +70,7 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
+from ..systems.expressions import parse_expression
 from .base import Claim, Reproduction, write_metrics
 
 __all__ = ["run"]
@@ -218,7 +219,7 @@ def _tracking(system: Any, s: _Settings) -> tuple[dict[str, Any], dict[str, Any]
     from ..digital import reference_from_expr
 
     t_sym = sp.Symbol("t")
-    reference = reference_from_expr(sp.sympify(REFERENCE), t_sym, 2)
+    reference = reference_from_expr(parse_expression(REFERENCE, {"t": t_sym}, where="REFERENCE"), t_sym, 2)
     d = np.asarray(s.tracking_deltas, dtype=float)
     runs = {k: [_track(system, k, float(delta), reference, s) for delta in d] for k in SCHEMES}
     e_max = {k: np.array([r["max"] for r in runs[k]]) for k in SCHEMES}

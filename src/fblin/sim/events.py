@@ -28,11 +28,11 @@ __all__ = ["switching_surfaces"]
 
 def switching_surfaces(exprs: Any) -> tuple[sp.Expr, ...]:
     """Expressions :math:`s(x)` whose sign changes select a branch of ``exprs`` (deduplicated, in order found)."""
-    items = list(exprs) if isinstance(exprs, (sp.MatrixBase, list, tuple)) else [sp.sympify(exprs)]
+    items = list(exprs) if isinstance(exprs, (sp.MatrixBase, list, tuple)) else [sp.sympify(exprs, strict=True)]
     found: list[sp.Expr] = []
 
     def add(e: sp.Expr) -> None:
-        e = sp.sympify(e)
+        e = sp.sympify(e, strict=True)
         if e.free_symbols and e not in found and -e not in found:
             found.append(e)
 

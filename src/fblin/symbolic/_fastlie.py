@@ -321,7 +321,7 @@ def poly_jacobian(exprs: Sequence[sp.Expr], states: Sequence[sp.Symbol]) -> sp.M
     if (not all(isinstance(s, sp.Symbol) and s.is_commutative for s in states_t)
             or len(set(states_t)) != len(states_t)):
         return None
-    exprs_t = [sp.sympify(e) for e in exprs]
+    exprs_t = [sp.sympify(e, strict=True) for e in exprs]
     try:
         ctx = _context_for(exprs_t, states_t)
         polys = [ctx.to_poly(e) for e in exprs_t]

@@ -27,7 +27,7 @@ def _as_exprs(expr: Any) -> tuple[list[sp.Expr], tuple[int, ...]]:
         if shape[1] == 1:
             shape = (shape[0],)
         return list(expr), shape
-    return [sp.sympify(expr)], ()
+    return [sp.sympify(expr, strict=True)], ()
 
 
 class NumericFunction:

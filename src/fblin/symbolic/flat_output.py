@@ -64,7 +64,7 @@ def tidy(expr: sp.Expr, *, max_ops: int = _MAX_TRIG_OPS) -> sp.Expr:
     >>> tidy(sp.sin(x)**2 + sp.cos(x)**2 + x)
     x + 1
     """
-    expr = sp.sympify(expr)
+    expr = sp.sympify(expr, strict=True)
     if expr.is_number or expr.is_Symbol:
         return expr
     best = sp.cancel(sp.together(expr))

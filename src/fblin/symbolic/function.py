@@ -46,7 +46,7 @@ class SymbolicFunction:
 
     def __init__(self, expr: Any, states: Sequence[sp.Symbol], *, extra: Sequence[Sequence[sp.Symbol]] = (),
                  params: Mapping[sp.Symbol, float] | None = None, label: str | None = None) -> None:
-        self.expr = sp.ImmutableMatrix(expr) if isinstance(expr, sp.MatrixBase) else sp.sympify(expr)
+        self.expr = sp.ImmutableMatrix(expr) if isinstance(expr, sp.MatrixBase) else sp.sympify(expr, strict=True)
         self.states = tuple(states)
         self.extra = tuple(tuple(g) for g in extra)
         self.params = dict(params or {})

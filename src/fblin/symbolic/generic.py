@@ -70,7 +70,7 @@ def _scale(expr: sp.Expr, point: Mapping[sp.Symbol, sp.Expr]) -> sp.Expr:
 
 def is_zero_at(expr: sp.Expr, point: Mapping[sp.Symbol, sp.Expr]) -> bool:
     """Whether ``expr`` is zero at ``point`` (exact, or to 30 of 60 digits relative to its terms)."""
-    expr = sp.sympify(expr)
+    expr = sp.sympify(expr, strict=True)
     if expr == 0:
         return True
     val, exact = _evaluate(expr, point)
@@ -99,7 +99,7 @@ def is_identically_zero(expr: sp.Expr, *, samples: int = _SAMPLES) -> bool:
     >>> is_identically_zero(x * (x - 1))
     False
     """
-    expr = sp.sympify(expr)
+    expr = sp.sympify(expr, strict=True)
     if expr == 0 or expr.is_zero:
         return True
     if not expr.free_symbols:
@@ -125,7 +125,7 @@ def _rank_at_point(mat: sp.MatrixBase, point: Mapping[sp.Symbol, sp.Expr]) -> in
     vals = []
     exact = True
     for e in mat:
-        v, ex = _evaluate(sp.sympify(e), point)
+        v, ex = _evaluate(sp.sympify(e, strict=True), point)
         if v is sp.nan:
             return -1
         exact = exact and ex

@@ -136,7 +136,7 @@ def lie_derivatives(phi: sp.Expr, f: sp.MatrixBase | Sequence[sp.Expr], states: 
     if isinstance(order, bool) or not isinstance(order, int) or order < 0:
         raise DimensionError(f"order: expected a non-negative integer, got {order!r}")
     fv = _col(f, len(states), "f")
-    phi = sp.sympify(phi)
+    phi = sp.sympify(phi, strict=True)
     fast = poly_lie_derivatives(phi, list(fv), states, order)
     if fast is not None:
         return fast

@@ -272,7 +272,7 @@ def _nonvanishing(factor: sp.Expr) -> bool:
 
 def singular_factors(expr: sp.Expr) -> list[sp.Expr]:
     """Non-constant factors of the numerator of ``expr`` that may vanish."""
-    expr = sp.sympify(expr)
+    expr = sp.sympify(expr, strict=True)
     if expr.is_number:
         return [] if expr != 0 else [sp.Integer(0)]
     num, _ = sp.fraction(sp.together(expr))

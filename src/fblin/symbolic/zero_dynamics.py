@@ -147,7 +147,7 @@ def zero_dynamics(system: AffineSystem, *, nf: NormalForm | None = None) -> Zero
     eq0 = equilibria[0]
     jac = numeric_eqs.jacobian(list(eta)).subs(eq0)
     free = jac.free_symbols
-    eq_list = [{s.name: complex(v).real if sp.sympify(v).is_number else str(v) for s, v in e.items()}
+    eq_list = [{s.name: complex(v).real if sp.sympify(v, strict=True).is_number else str(v) for s, v in e.items()}
                for e in equilibria]
     if free:
         return ZeroDynamics(dim, nf.internal, eqs_display, eta, eq_list, None, None,
