@@ -378,6 +378,106 @@ class _Problem:
         out[free] = res.x
         return out, res
 
+    # ---------------------------------------------------------------- large data: normal equations
+    def normal_equations(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        r""":math:`J^\mathsf TJ`, :math:`J^\mathsf Tr` and :math:`\tfrac12\|r\|^2` one record at a time.
+
+        The Jacobian of a single record (``N - n_transient`` rows) is formed by the compiled
+        sensitivity kernel and folded into the ``(p, p)`` Gram matrix at once, so memory is
+        :math:`O(Np + p^2)` instead of :math:`O(RNp)`.
+        """
+        model, X0 = self.unpack(theta)
+        R = self.U.shape[0]
+        P0, nx = self.P0, self.nx
+        n = theta.size
+        JtJ = np.zeros((n, n))
+        Jtr = np.zeros(n)
+        cost = 0.0
+        M = self.U.shape[1] - self.nt
+        for r in range(R):
+            Y, J, diverged = model._sensitivities(self.U[r:r + 1], np.ascontiguousarray(X0[r:r + 1]),
+                                                  n_skip=self.nt, fit_x0=self.fit_x0, backend=self.backend)
+            if diverged:
+                return JtJ, Jtr, math.inf
+            res = (Y[0, self.nt:] - self.target[r * M:(r + 1) * M]) / self.scale
+            J /= self.scale
+            idx = np.r_[np.arange(P0), P0 + r * nx + np.arange(nx)] if self.fit_x0 else np.arange(P0)
+            JtJ[np.ix_(idx, idx)] += J.T @ J
+            Jtr[idx] += J.T @ res
+            cost += 0.5 * float(res @ res)
+        return JtJ, Jtr, cost
+
+    def cost(self, theta: np.ndarray) -> float:
+        r = self.residuals(theta)
+        return 0.5 * float(r @ r) if np.all(np.isfinite(r)) else math.inf
+
+    def solve_normal(self, theta0: np.ndarray, free: np.ndarray, max_nfev: int,
+                     options: dict[str, Any]) -> tuple[np.ndarray, Any]:
+        r"""Levenberg--Marquardt on the normal equations, Marquardt scaling :math:`\operatorname{diag}(J^\mathsf TJ)`.
+
+        Step :math:`(J^\mathsf TJ + \lambda\,\operatorname{diag}J^\mathsf TJ)\,\delta = -J^\mathsf Tr`; a trial
+        point is accepted when the cost falls (then :math:`\lambda \leftarrow \lambda/3`), else
+        :math:`\lambda \leftarrow 4\lambda`.  Stops on a relative cost decrease below ``ftol``, a relative
+        step below ``xtol``, a scaled gradient below ``gtol`` (defaults ``1e-12``) or ``max_nfev``
+        cost evaluations.  The rank deficiency of the full parametrisation (similarity transforms)
+        is handled by the damping and a least-squares solve.
+        """
+        unknown = set(options) - {"ftol", "xtol", "gtol", "verbose"}
+        if unknown:
+            raise DimensionError(f"options: {sorted(unknown)} are not understood by solver='normal' "
+                                 f"(it takes ftol, xtol, gtol); use solver='trf' for least_squares options")
+        ftol = float(options.get("ftol", 1e-12))
+        xtol = float(options.get("xtol", 1e-12))
+        gtol = float(options.get("gtol", 1e-12))
+        theta = theta0.copy()
+        JtJf, Jtrf, cost = self.normal_equations(theta)
+        if not math.isfinite(cost):
+            raise SimulationError("fit_nlss: the initial model diverges on the data")
+        lam, nfev, njev, status = 1e-3, 1, 1, 0
+        message = "maximum number of cost evaluations reached"
+        while nfev < max_nfev:
+            JtJ, Jtr = JtJf[np.ix_(free, free)], Jtrf[free]
+            d = np.sqrt(np.maximum(np.diag(JtJ), 1e-300))
+            g = np.abs(Jtr / d).max() / max(math.sqrt(2 * cost), 1e-300)
+            if g < gtol:
+                status, message = 1, "`gtol` termination condition is satisfied."
+                break
+            Hs = JtJ / np.outer(d, d)
+            gs = Jtr / d
+            step = -np.linalg.lstsq(Hs + lam * np.eye(free.size), gs, rcond=None)[0] / d
+            trial = theta.copy()
+            trial[free] += step
+            new = self.cost(trial)
+            nfev += 1
+            if new < cost:
+                rel = (cost - new) / cost
+                theta = trial
+                small_x = np.linalg.norm(step * d) < xtol * (np.linalg.norm(theta[free] * d) + xtol)
+                cost_old = cost
+                JtJf, Jtrf, cost = self.normal_equations(theta)
+                njev += 1
+                lam = max(lam / 3.0, 1e-12)
+                if rel < ftol:
+                    status, message = 2, "`ftol` termination condition is satisfied."
+                    break
+                if small_x:
+                    status, message = 3, "`xtol` termination condition is satisfied."
+                    break
+                del cost_old
+            else:
+                lam *= 4.0
+                if lam > 1e12:
+                    status, message = 2, "no further decrease of the cost (damping saturated)."
+                    break
+        from types import SimpleNamespace
+
+        return theta, SimpleNamespace(status=status, message=message, cost=cost, nfev=nfev, njev=njev)
+
+
+#: above this many Jacobian entries (rows x parameters) solver="auto" uses the normal equations
+DENSE_LIMIT = 4_000_000
+
+_SOLVERS = ("auto", "trf", "normal")
 
 _RESERVED = frozenset({"fun", "x0", "jac", "args", "kwargs", "max_nfev"})
 
@@ -394,6 +494,7 @@ def fit_nlss(
     estimate_x0: bool = True,
     max_nfev: int = 200,
     backend: str = "auto",
+    solver: str = "auto",
     **options: Any,
 ) -> NLSSModel:
     r"""Identify :math:`x^+ = Ax + Bu + E\zeta(y)`, :math:`y = Cx` by output-error least squares.
@@ -423,6 +524,11 @@ def fit_nlss(
         of the ARX initialisation gets the same budget).
     backend : {"auto", "c", "numpy"}
         Kernel for simulation and sensitivities.
+    solver : {"auto", "trf", "normal"}
+        ``"trf"``: :func:`scipy.optimize.least_squares` on the dense Jacobian.  ``"normal"``:
+        Levenberg--Marquardt on the normal equations, :math:`J^\mathsf TJ` and :math:`J^\mathsf Tr`
+        accumulated one record at a time, so the Jacobian is never stored (large data).
+        ``"auto"``: ``"normal"`` when the dense Jacobian would exceed :data:`DENSE_LIMIT` entries.
     **options
         Passed to :func:`scipy.optimize.least_squares` (e.g. ``ftol``, ``xtol``,
         ``gtol``, ``x_scale``, ``verbose``); defaults ``method="trf"``,
@@ -484,6 +590,10 @@ def fit_nlss(
     if float(np.std(Y[:, n_transient:])) == 0.0:
         raise DimensionError("y: the output is constant over the fitted samples; nothing to identify")
 
+    if solver not in _SOLVERS:
+        raise DimensionError(f"solver: expected one of {_SOLVERS}, got {solver!r}")
+    if solver == "auto":
+        solver = "normal" if n_fit * n_par > DENSE_LIMIT else "trf"
     prob = _Problem(U, Y, nx=nx, powers=powers, ts=ts, n_transient=n_transient, fit_x0=bool(estimate_x0),
                     backend=backend)
     X0 = np.zeros((R, nx))
@@ -492,7 +602,7 @@ def fit_nlss(
         A0, B0, C0 = _arx_init(U, Y, nx)
         theta0 = prob.pack(A0, B0, C0, np.zeros((nx, s)), X0)
         _check_finite_start(prob, theta0, "the ARX initial model")
-        theta0, _ = prob.solve(theta0, lin_free, max_nfev, options)
+        theta0, _ = (prob.solve if solver == "trf" else prob.solve_normal)(theta0, lin_free, max_nfev, options)
         init_method = "arx"
     else:
         A0, B0, C0, E0 = _init_matrices(init, nx, s, ts)
@@ -500,7 +610,8 @@ def fit_nlss(
         _check_finite_start(prob, theta0, "init")
         init_method = "given"
     init_rel = relative_rms_error(Y[:, n_transient:], prob.output(theta0)[:, n_transient:])
-    theta, res = prob.solve(theta0, np.arange(n_par), max_nfev, options)
+    theta, res = (prob.solve if solver == "trf" else prob.solve_normal)(theta0, np.arange(n_par), max_nfev,
+                                                                          options)
 
     model, X0 = prob.unpack(theta)
     Yhat = prob.output(theta)[:, n_transient:]

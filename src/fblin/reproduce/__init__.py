@@ -22,6 +22,7 @@ REPRODUCTIONS: dict[str, str] = {
     "robenack-arm": "robenack:run_arm",
     "robenack-crane": "robenack:run_crane",
     "elobaid": "elobaid:run",
+    "floren-ident": "floren_ident:run",
 }
 
 
