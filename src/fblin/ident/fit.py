@@ -418,8 +418,8 @@ class _Problem:
         Step :math:`(J^\mathsf TJ + \lambda\,\operatorname{diag}J^\mathsf TJ)\,\delta = -J^\mathsf Tr`; a trial
         point is accepted when the cost falls (then :math:`\lambda \leftarrow \lambda/3`), else
         :math:`\lambda \leftarrow 4\lambda`.  Stops on a relative cost decrease below ``ftol``, a relative
-        step below ``xtol``, a scaled gradient below ``gtol`` (defaults ``1e-12``) or ``max_nfev``
-        cost evaluations.  The rank deficiency of the full parametrisation (similarity transforms)
+        step below ``xtol`` (both only after a nearly Gauss--Newton step, :math:`\lambda < 1`), a scaled
+        gradient below ``gtol`` (defaults ``1e-12``) or ``max_nfev`` cost evaluations.  The rank deficiency of the full parametrisation (similarity transforms)
         is handled by the damping and a least-squares solve.
         """
         unknown = set(options) - {"ftol", "xtol", "gtol", "verbose"}
@@ -456,11 +456,12 @@ class _Problem:
                 cost_old = cost
                 JtJf, Jtrf, cost = self.normal_equations(theta)
                 njev += 1
+                near_gn = lam < 1.0            # a heavily damped step says nothing about convergence
                 lam = max(lam / 3.0, 1e-12)
-                if rel < ftol:
+                if rel < ftol and near_gn:
                     status, message = 2, "`ftol` termination condition is satisfied."
                     break
-                if small_x:
+                if small_x and near_gn:
                     status, message = 3, "`xtol` termination condition is satisfied."
                     break
                 del cost_old
