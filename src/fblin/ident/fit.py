@@ -346,7 +346,10 @@ class _Problem:
         return model.simulate(self.U, X0, backend=self.backend)
 
     def residuals(self, theta: np.ndarray) -> np.ndarray:
-        r = (self.output(theta)[:, self.nt:].ravel() - self.target) / self.scale
+        # a trial step that makes the model blow up gives huge or non-finite outputs: report an
+        # infinite cost (the optimiser then rejects the step) instead of a floating-point warning
+        with np.errstate(over="ignore", invalid="ignore"):
+            r = (self.output(theta)[:, self.nt:].ravel() - self.target) / self.scale
         return r if np.all(np.isfinite(r)) else np.full_like(r, np.inf)
 
     def jacobian(self, theta: np.ndarray) -> np.ndarray:
@@ -399,12 +402,15 @@ class _Problem:
                                                   n_skip=self.nt, fit_x0=self.fit_x0, backend=self.backend)
             if diverged:
                 return JtJ, Jtr, math.inf
-            res = (Y[0, self.nt:] - self.target[r * M:(r + 1) * M]) / self.scale
-            J /= self.scale
-            idx = np.r_[np.arange(P0), P0 + r * nx + np.arange(nx)] if self.fit_x0 else np.arange(P0)
-            JtJ[np.ix_(idx, idx)] += J.T @ J
-            Jtr[idx] += J.T @ res
-            cost += 0.5 * float(res @ res)
+            with np.errstate(over="ignore", invalid="ignore"):  # a blown-up trial point costs inf
+                res = (Y[0, self.nt:] - self.target[r * M:(r + 1) * M]) / self.scale
+                J /= self.scale
+                idx = np.r_[np.arange(P0), P0 + r * nx + np.arange(nx)] if self.fit_x0 else np.arange(P0)
+                JtJ[np.ix_(idx, idx)] += J.T @ J
+                Jtr[idx] += J.T @ res
+                cost += 0.5 * float(res @ res)
+        if not np.isfinite(cost) or not np.all(np.isfinite(JtJ)):
+            return JtJ, Jtr, math.inf
         return JtJ, Jtr, cost
 
     def cost(self, theta: np.ndarray) -> float:

@@ -17,7 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import DimensionError, MissingDependencyError
+from ..exceptions import DimensionError
+from .base import new_figure
 
 __all__ = ["matching_orders_figure", "tracking_time_figure", "tracking_vs_delta_figure"]
 
@@ -38,14 +39,6 @@ TRACKING_LABEL: dict[str, str] = {"emulation": "emulation", "redesign": "redesig
                                   "corrected": "corrected $u_0 + \\delta u_1$"}
 
 
-def _figure(figsize: tuple[float, float]) -> Any:
-    try:
-        from matplotlib.figure import Figure
-    except ImportError as exc:
-        raise MissingDependencyError(
-            f"fblin.plotting needs matplotlib ({exc}); install it with: pip install 'fblin[plot]'") from exc
-
-    return Figure(figsize=figsize, layout="constrained")
 
 
 def _style(scheme: str, labels: Mapping[str, str]) -> tuple[str, str]:
@@ -96,7 +89,7 @@ def matching_orders_figure(path: str | Path, deltas: Any, errors: Mapping[str, A
     for k, e in errs.items():
         if e.shape != (d.size, r):
             raise DimensionError(f"errors[{k!r}]: expected shape ({d.size}, {r}), got {e.shape}")
-    fig = _figure(figsize=(5.2 * r, 4.4))
+    fig = new_figure(figsize=(5.2 * r, 4.4))
     axes = fig.subplots(1, r, squeeze=False)[0]
     for i, ax in enumerate(axes):
         anchors: dict[int, float] = {}
@@ -142,7 +135,7 @@ def tracking_time_figure(path: str | Path, panels: Sequence[Mapping[str, Any]], 
     """
     if not panels:
         raise DimensionError("panels: expected at least one panel")
-    fig = _figure(figsize=(5.4 * len(panels), 6.2))
+    fig = new_figure(figsize=(5.4 * len(panels), 6.2))
     axes = fig.subplots(2, len(panels), squeeze=False, sharex="col")
     for j, panel in enumerate(panels):
         top, bottom = axes[0, j], axes[1, j]
@@ -195,7 +188,7 @@ def tracking_vs_delta_figure(path: str | Path, deltas: Any, max_error: Mapping[s
     Path
     """
     d = np.asarray(deltas, dtype=float).reshape(-1)
-    fig = _figure(figsize=(11.0, 4.4))
+    fig = new_figure(figsize=(11.0, 4.4))
     ax_e, ax_r = fig.subplots(1, 2)
     for k, e in max_error.items():
         label, colour = _style(k, TRACKING_LABEL)

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import MissingDependencyError
+from .base import new_figure
 
 __all__ = ["distortion_figure"]
 
@@ -48,13 +48,7 @@ def distortion_figure(analysis: Any, *, f_max: float | None = None, title: str =
     MissingDependencyError
         Matplotlib is not installed (``pip install 'fblin[plot]'``).
     """
-    try:
-        from matplotlib.figure import Figure
-    except ImportError as exc:
-        raise MissingDependencyError(
-            f"fblin.plotting needs matplotlib ({exc}); install it with: pip install 'fblin[plot]'") from exc
-
-    fig = Figure(figsize=figsize, layout="constrained")
+    fig = new_figure(figsize)
     ax = fig.add_subplot()
     series = ((analysis.freq_noise, analysis.noise_db, "grey", "noise", 1),
               (analysis.freq_excited, analysis.response_db, "black", "response", 3),

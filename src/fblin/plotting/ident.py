@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import MissingDependencyError
+from .base import new_figure
 
 __all__ = ["validation_figure"]
 
@@ -50,12 +50,7 @@ def validation_figure(t: Any, y: Any, e_linear: Any, e_nonlinear: Any, spec_line
     MissingDependencyError
         Matplotlib is not installed (``pip install 'fblin[plot]'``).
     """
-    try:
-        from matplotlib.figure import Figure
-    except ImportError as exc:
-        raise MissingDependencyError(
-            f"fblin.plotting needs matplotlib ({exc}); install it with: pip install 'fblin[plot]'") from exc
-    fig = Figure(figsize=figsize, layout="constrained")
+    fig = new_figure(figsize)
     ax1, ax2 = fig.subplots(1, 2)
     ax1.plot(t, y, color="black", lw=0.6, label="validation output")
     ax1.plot(t, e_linear, color="tab:orange", lw=0.6, label=f"{labels[0]} error")

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import MissingDependencyError
+from .base import new_figure
 
 __all__ = ["plot_state_tracking", "plot_log_error", "plot_gains"]
 
@@ -28,14 +28,6 @@ DPI = 120
 _STYLES = ("-", "--", "-.", ":")
 
 
-def _figure(figsize: tuple[float, float]) -> Any:
-    try:
-        from matplotlib.figure import Figure
-    except ImportError as exc:
-        raise MissingDependencyError(
-            f"fblin.plotting needs matplotlib ({exc}); install it with: pip install 'fblin[plot]'") from exc
-
-    return Figure(figsize=figsize, layout="constrained")
 
 
 def _save(fig: Any, path: str | Path) -> Path:
@@ -65,7 +57,7 @@ def plot_state_tracking(path: str | Path, t_ref: Any, x_ref: Any, runs: Mapping[
     Path
         The written file.
     """
-    fig = _figure((7.0, 4.0))
+    fig = new_figure((7.0, 4.0))
     ax = fig.add_subplot()
     ax.plot(np.asarray(t_ref), np.asarray(x_ref), color="0.6", lw=3.0, label="reference", zorder=1)
     for k, (label, (t, x)) in enumerate(runs.items()):
@@ -103,7 +95,7 @@ def plot_log_error(path: str | Path, runs: Mapping[str, tuple[Any, Any]], *, flo
     -------
     Path
     """
-    fig = _figure((7.0, 4.0))
+    fig = new_figure((7.0, 4.0))
     ax = fig.add_subplot()
     for k, (label, (t, e)) in enumerate(runs.items()):
         ax.semilogy(np.asarray(t), np.maximum(np.asarray(e, dtype=float), floor), ls=_STYLES[k % len(_STYLES)],
@@ -146,7 +138,7 @@ def plot_gains(path: str | Path, t: Any, gains: Mapping[str, Any], *, names: Seq
     labels = list(names) if names is not None else [f"rho_{i + 1}" for i in range(n)]
     cols = 2 if n > 1 else 1
     rows = -(-n // cols)
-    fig = _figure((8.0, 2.4 * rows + 0.6))
+    fig = new_figure((8.0, 2.4 * rows + 0.6))
     axes = fig.subplots(rows, cols, squeeze=False, sharex=True)
     for i in range(rows * cols):
         ax = axes[i // cols][i % cols]
