@@ -183,15 +183,17 @@ class _Builder:
             return self.div(Ref(-1, 1.0), self.ipow(a, -e))
         if a.is_const:
             return Ref(-1, a.value**e)
-        result: Ref | None = None
         base = a
-        while e:
-            if e & 1:
-                result = base if result is None else self.mul(result, base)
+        while not e & 1:            # square up to the lowest set bit of e (> 0 here)
+            base = self.emit("sqr", (base.slot,))
             e >>= 1
-            if e:
-                base = self.emit("sqr", (base.slot,))
-        assert result is not None  # e > 0 here, so the loop set it
+        result = base
+        e >>= 1
+        while e:                    # binary powering over the remaining bits
+            base = self.emit("sqr", (base.slot,))
+            if e & 1:
+                result = self.mul(result, base)
+            e >>= 1
         return result
 
     def unary(self, kind: str, a: Ref, *, second: bool = False) -> Ref:
