@@ -22,7 +22,10 @@ Fig. 6 (nonlinear distortion analysis)
     and zero initial state), the last realisation kept for validation.  Nonparametric BLA
     (:func:`fblin.ident.bla`) -> order-2 subspace (weights = total BLA variance) ->
     :func:`fblin.ident.fit_nlss` with :math:`\zeta = [y^2, y^3]` from the subspace model
-    (the normal-equation Levenberg-Marquardt path for large data).  Quick: 6 x 3 x 4000.
+    (the normal-equation Levenberg-Marquardt path for large data).  The fit is continued in data
+    size: first on the first 6 records x 3 periods, then refined on all records and periods (straight
+    from the BLA on all the data it stops in a local minimum, ~93 % validation error).  Quick: 6 x 3 x 4000
+    (one stage).
 
     * *validation errors*: relative RMS (std(e)/std(y)) of the BLA (the subspace model simulated
       on the validation input) and of the nonlinear model, beside the paper's 59.2 % and 6.64 %.
@@ -83,6 +86,8 @@ TRUE_ZETA = 1.0 / (2 * math.sqrt(500.0))
 #: (R, P_steady, N) of the Fig. 6 run, (R, P incl. the dropped one, N) of the §4.2 run
 _FIG6 = {False: (10, 5, 4000), True: (4, 3, 4000)}
 _IDENT = {False: (20, 5, 40000), True: (6, 3, 4000)}
+#: records and periods (incl. the dropped one) of the first stage of the NLSS fit (continuation in data size)
+_CONT_RECORDS, _CONT_PERIODS = 6, 3
 
 
 # ------------------------------------------------------------------------------------------- plant
@@ -143,7 +148,18 @@ def identify(R: int, P: int, N: int, *, seed: int = 2, workers: int = 1) -> dict
     sub = subspace(est.freq, est.G, order=2, ts=1 / FS, weights=est.var_total, enforce_stability=True, refine=True)
     times["subspace"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    model = fit_nlss(u_est, y_est, nx=2, ts=1 / FS, zeta_powers=(2, 3), init=sub, n_transient=N,
+    # continuation in data size: straight from the BLA on all 19 x 5 periods the output-error fit stops in a
+    # local minimum (validation 93 %, one record at 57 %: the simulated trajectories of long records react
+    # too sensitively to E far from the optimum), while on a few short records it reaches the noise floor;
+    # that model is then refined on all the data (a few iterations, it is already near the optimum)
+    r1, p1 = min(_CONT_RECORDS, R - 1), min(_CONT_PERIODS, P)
+    init = sub
+    if (r1, p1) != (R - 1, P):
+        init = fit_nlss(u_est[:r1, :p1 * N], y_est[:r1, :p1 * N], nx=2, ts=1 / FS, zeta_powers=(2, 3), init=sub,
+                        n_transient=N, estimate_x0=False, max_nfev=100)
+        times["NLSS fit (subset)"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+    model = fit_nlss(u_est, y_est, nx=2, ts=1 / FS, zeta_powers=(2, 3), init=init, n_transient=N,
                      estimate_x0=False, max_nfev=100)
     times["NLSS fit"] = time.perf_counter() - t0
     t0 = time.perf_counter()
