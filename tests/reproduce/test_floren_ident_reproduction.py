@@ -77,3 +77,12 @@ def test_paper_scale(tmp_path: Path) -> None:
     rep = run(tmp_path, quick=False)
     assert (tmp_path / "metrics.json").exists()
     assert sum(rep.metrics["ident"]["stage_seconds"].values()) < 120.0
+
+
+def test_identify_continues_in_data_size() -> None:
+    # more estimation records than the first stage takes: a subset fit, then a refinement on all records
+    from fblin.reproduce.floren_ident import identify
+
+    r = identify(8, 4, 2000, seed=3)
+    assert "NLSS fit (subset)" in r["times"] and "NLSS fit" in r["times"]
+    assert r["err"]["nonlinear"] < 0.2 * r["err"]["bla"]
