@@ -28,6 +28,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_duffing_feedback.py
 	$(BIN)/python benchmarks/bench_simulate.py
 	$(BIN)/python benchmarks/bench_controller.py
+	$(BIN)/python benchmarks/bench_ident.py
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache
