@@ -42,11 +42,11 @@ def test_quick_metrics_and_figures(quick: Reproduction) -> None:
 
 
 def test_quick_claims(quick: Reproduction) -> None:
-    verdict = {c.name.split(":")[0] + ":" + c.name.split(":")[1][:12]: c.passed for c in quick.claims}
-    failed = [c for c in quick.claims if not c.passed]
-    # the odd-distortion level of Fig 6 is judged on a 4 x 3 quick run; the rest must hold
-    assert all(c.name.startswith("Fig 6: odd") for c in failed), [str(c) for c in failed]
-    assert verdict
+    # every claim holds at the quick scale too (Fig 6 at 4 x 3 periods, §4.2 at 4 x 2 x 40000)
+    failed = [str(c) for c in quick.claims if not c.passed]
+    assert not failed, failed
+    odd = quick.metrics["fig6"]["odd_peak_rel_db_resonance"]
+    assert -15.0 <= odd <= -5.0  # "about 10 dB below the response" (Fig 6), +-5 dB as read off a figure
     err = quick.metrics["ident"]["rel_rms_error"]
     assert err["nonlinear"] * 5 <= err["bla"]
 
@@ -76,6 +76,7 @@ def test_normal_equation_path_matches_dense() -> None:
 def test_paper_scale(tmp_path: Path) -> None:
     rep = run(tmp_path, quick=False)
     assert (tmp_path / "metrics.json").exists()
+    assert all(c.passed for c in rep.claims), [str(c) for c in rep.claims if not c.passed]
     assert sum(rep.metrics["ident"]["stage_seconds"].values()) < 120.0
 
 

@@ -3,21 +3,30 @@ r"""Reproduction of Floren, Classens, Oomen, Noël, §4.1-4.2 and Appendix B: di
 ``fblin reproduce floren-ident`` -- :func:`run`
 
 Fig. 6 (nonlinear distortion analysis)
-    Odd random-phase multisine, 0.12 N RMS, 4000 points a period at 1 kHz (0.25 Hz... resolution
-    0.25 Hz? no: 1000/4000 = 0.25 Hz), lines up to :data:`F_MAX` = 14 Hz (the paper's band of
-    interest), one of every 4 odd lines rejected (odd detection lines), 10 realisations x 5
-    steady-state periods plus one leading transient period that is dropped; Duffing plant of
-    Table 1 (:func:`fblin.ident.duffing_response`, 40 dB SNR, seeded).  Quick: 4 x 3 periods.
+    Odd random-phase multisine, 0.12 N RMS, 4000 points a period, one of every 4 odd lines
+    rejected (odd detection lines), 10 realisations x 5 steady-state periods plus one leading
+    transient period that is dropped; Duffing plant of Table 1 (:func:`fblin.ident.duffing_response`,
+    40 dB SNR, seeded).  Quick: 4 x 3 periods.
 
-    * *odd distortions ~10 dB below the response around 3.8 Hz*: the largest odd
-      detection line (the power mean is reported too) in :data:`RES_BAND` = 2.5-5.0 Hz (at 0.25 Hz resolution a narrower band holds too few odd detection lines) relative to the power mean of the
-      response there; accepted in :math:`-10 \pm 5` dB.
+    The paper gives 4000 points a period *and* a resolution of 0.025 Hz, which agree only at
+    :data:`FS_OUT` = 100 Hz: the outer-loop rate :math:`1/t_{s,out}` of §4.4, at which the
+    multisine (the outer-loop input v) is generated and held (so does the beam of §5: 3280
+    points at 102.4 Hz = :math:`1/t_{s,out}`).  Eq. (24) sums over every line up to Nyquist, so
+    every odd line up to 50 Hz is excited.  (At 1 kHz and 4000 points the 0.25 Hz grid misses
+    the resonance and the odd distortions read -20 dB; with lines only up to 14 Hz all the power
+    sits near the resonance and they read -4 dB.)
+
+    * *odd distortions ~10 dB below the response around 3.8 Hz*: the largest odd detection
+      line in :data:`RES_BAND` = 3.3-4.3 Hz against the largest response line there;
+      accepted in :math:`-10 \pm 5` dB (a level read off a figure).  The power means are reported too.
     * *even distortions visible near 0, 3.8 and 7.6 Hz*: in each of :data:`EVEN_BANDS`, the
       largest even detection line exceeds the mean noise level of the same band by at least
       :data:`EVEN_MARGIN_DB` = 10 dB.
 
 §4.2 (identification), paper scale 20 x 5 x 40000
-    Full random-phase multisine 0.12 N RMS up to 14 Hz, R realisations x P periods x N points,
+    Full random-phase multisine 0.12 N RMS at 1 kHz with lines up to :data:`F_ID_MAX` = 50 Hz (the
+    band of the outer-loop multisine of Fig. 6; the paper does not state it, and the BLA error
+    depends on it: 76 % with lines up to 14 Hz, 54 % up to 50 Hz, 6 % up to 500 Hz), R realisations x P periods x N points,
     first period dropped (kept as transient of the simulation: the fit uses ``n_transient = N``
     and zero initial state), the last realisation kept for validation.  Nonparametric BLA
     (:func:`fblin.ident.bla`) -> order-2 subspace (weights = total BLA variance) ->
@@ -67,12 +76,16 @@ import numpy as np
 
 from .base import Claim, Reproduction, write_metrics
 
-__all__ = ["run", "identify", "plant", "MARKOV_CLAIM_K", "F_MAX", "RES_BAND", "EVEN_BANDS", "EVEN_MARGIN_DB", "MARKOV_K"]
+__all__ = ["run", "identify", "plant", "MARKOV_CLAIM_K", "F_MAX", "F_ID_MAX", "FS_OUT", "RES_BAND", "EVEN_BANDS", "EVEN_MARGIN_DB", "MARKOV_K"]
 
-FS = 1000.0
+#: inner-loop (identification) and outer-loop (distortion analysis) sample rates, Hz
+FS, FS_OUT = 1000.0, 100.0
 RMS = 0.12
+#: the band of interest of the linearising controller (§4.1), Hz: error spectra are summarised over it
 F_MAX = 14.0
-RES_BAND = (2.5, 5.0)
+#: highest excited line of the §4.2 identification multisine, Hz (see the module notes)
+F_ID_MAX = 50.0
+RES_BAND = (3.3, 4.3)
 EVEN_BANDS = {"0 Hz": (0.0, 0.5), "3.8 Hz": (3.4, 4.2), "7.6 Hz": (7.1, 8.1)}
 EVEN_MARGIN_DB = 10.0
 ODD_TARGET_DB, ODD_TOL_DB = -10.0, 5.0
@@ -85,31 +98,31 @@ TRUE_ZETA = 1.0 / (2 * math.sqrt(500.0))
 
 #: (R, P_steady, N) of the Fig. 6 run, (R, P incl. the dropped one, N) of the §4.2 run
 _FIG6 = {False: (10, 5, 4000), True: (4, 3, 4000)}
-_IDENT = {False: (20, 5, 40000), True: (6, 3, 4000)}
+_IDENT = {False: (20, 5, 40000), True: (4, 2, 40000)}
 #: records and periods (incl. the dropped one) of the first stage of the NLSS fit (continuation in data size)
 _CONT_RECORDS, _CONT_PERIODS = 6, 3
 
 
 # ------------------------------------------------------------------------------------------- plant
-def _plant_chunk(args: tuple[np.ndarray]) -> np.ndarray:
+def _plant_chunk(args: tuple[np.ndarray, float]) -> np.ndarray:
     from fblin.ident import duffing_response
 
-    return duffing_response(args[0], fs=FS, snr_db=None)
+    return duffing_response(args[0], fs=args[1], snr_db=None)
 
 
-def plant(u: np.ndarray, *, seed: int, workers: int = 1) -> np.ndarray:
-    """Duffing output of every record of ``u`` (R, N) with 40 dB output noise, records split over processes.
+def plant(u: np.ndarray, *, seed: int, workers: int = 1, fs: float = FS) -> np.ndarray:
+    """Duffing output of every record of ``u`` (R, N), held at ``fs``, with 40 dB output noise, records split over processes.
 
     Same noise model as :func:`fblin.ident.duffing_response` (per-record std, one (R, N) block).
     """
     from fblin.ident import duffing_response
 
     if workers <= 1 or u.shape[0] < 2:
-        return duffing_response(u, fs=FS, snr_db=40.0, seed=seed)
+        return duffing_response(u, fs=fs, snr_db=40.0, seed=seed)
     import concurrent.futures
     import multiprocessing
 
-    chunks = [(c,) for c in np.array_split(u, min(workers, u.shape[0]))]
+    chunks = [(c, fs) for c in np.array_split(u, min(workers, u.shape[0]))]
     with concurrent.futures.ProcessPoolExecutor(len(chunks), mp_context=multiprocessing.get_context("spawn")) as ex:
         Y = np.concatenate(list(ex.map(_plant_chunk, chunks)))
     sigma = np.std(Y, axis=1, keepdims=True) * 10.0 ** (-40.0 / 20.0)
@@ -134,7 +147,7 @@ def identify(R: int, P: int, N: int, *, seed: int = 2, workers: int = 1) -> dict
 
     times: dict[str, float] = {}
     t0 = time.perf_counter()
-    ms = multisine(N, fs=FS, f_max=F_MAX, rms=RMS, kind="full", R=R, P=P - 1, n_transient=1, seed=seed)
+    ms = multisine(N, fs=FS, f_max=F_ID_MAX, rms=RMS, kind="full", R=R, P=P - 1, n_transient=1, seed=seed)
     times["multisine"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     y = plant(ms.u, seed=seed + 1000, workers=workers)
@@ -181,12 +194,17 @@ def _fig6(out_dir: Path, quick: bool) -> tuple[list[Claim], dict[str, Any], Path
     from fblin.plotting.distortion import distortion_figure
 
     R, P, N = _FIG6[quick]
-    ms = multisine(N, fs=FS, f_max=F_MAX, rms=RMS, kind="odd", n_f=4, R=R, P=P, n_transient=1, seed=6)
-    y = plant(ms.u, seed=66, workers=1 if quick else 2)
+    ms = multisine(N, fs=FS_OUT, rms=RMS, kind="odd", n_f=4, R=R, P=P, n_transient=1, seed=6)
+    y = plant(ms.u, seed=66, workers=1 if quick else 2, fs=FS_OUT)
     da = distortion_analysis(steady_state_periods(ms.u, N, n_transient=1), steady_state_periods(y, N, n_transient=1),
-                             fs=FS, excited=ms.excited, odd_detection=ms.odd_detection)
+                             fs=FS_OUT, excited=ms.excited, odd_detection=ms.odd_detection)
     res = da.summary(RES_BAND)
-    odd_ok = abs(res.odd_max_db - ODD_TARGET_DB) <= ODD_TOL_DB
+    f_exc, f_odd = da.freq_excited, da.freq_odd
+    in_band = (f_exc >= RES_BAND[0]) & (f_exc <= RES_BAND[1])
+    odd_in_band = (f_odd >= RES_BAND[0]) & (f_odd <= RES_BAND[1])
+    odd_peak = float(np.max(da.odd_db[odd_in_band]) - np.max(da.response_db[in_band]))
+    f_peak = float(f_exc[np.argmax(da.response_db)])
+    odd_ok = abs(odd_peak - ODD_TARGET_DB) <= ODD_TOL_DB
     even = {name: da.summary(band) for name, band in EVEN_BANDS.items()}
     margins = {name: s.even_max_db - s.noise_mean_db for name, s in even.items()}
     even_ok = all(m >= EVEN_MARGIN_DB for m in margins.values())
@@ -194,14 +212,15 @@ def _fig6(out_dir: Path, quick: bool) -> tuple[list[Claim], dict[str, Any], Path
     distortion_figure(da, f_max=20.0, title=f"Duffing, odd multisine {RMS} N RMS (Fig. 6)", save=path)
     claims = [
         Claim("Fig 6: odd distortions ~10 dB below response at 3.8 Hz", bool(odd_ok),
-              f"peak {res.odd_max_db:.1f} dB (power mean {res.odd_mean_db:.1f} dB) in {RES_BAND[0]}-{RES_BAND[1]} Hz "
-              f"(accept peak {ODD_TARGET_DB:g} +- "
-              f"{ODD_TOL_DB:g} dB)"),
+              f"largest odd line {odd_peak:.1f} dB below the largest response line in {RES_BAND[0]}-{RES_BAND[1]} Hz "
+              f"(power means: {res.odd_mean_db:.1f} dB; response peak at {f_peak:.3f} Hz; accept "
+              f"{ODD_TARGET_DB:g} +- {ODD_TOL_DB:g} dB)"),
         Claim("Fig 6: even distortions near 0, 3.8, 7.6 Hz above noise", bool(even_ok),
               ", ".join(f"{k}: +{v:.1f} dB" for k, v in margins.items()) + f" (accept >= {EVEN_MARGIN_DB:g} dB)"),
     ]
-    metrics = {"scale_RPN": [R, P, N], "band_hz": [0.0, F_MAX], "odd_rel_db_resonance": res.odd_mean_db, "odd_peak_rel_db_resonance": res.odd_max_db,
-               "noise_rel_db_resonance": res.noise_mean_db, "even_margin_db": margins,
+    metrics = {"scale_RPN": [R, P, N], "fs_hz": FS_OUT, "band_hz": [0.0, FS_OUT / 2],
+               "odd_peak_rel_db_resonance": odd_peak, "odd_mean_rel_db_resonance": res.odd_mean_db,
+               "response_peak_hz": f_peak, "noise_rel_db_resonance": res.noise_mean_db, "even_margin_db": margins,
                "even_max_rel_db": {k: s.even_max_db for k, s in even.items()}}
     return claims, metrics, path
 
