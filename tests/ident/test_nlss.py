@@ -170,3 +170,57 @@ def test_frozen():
         m.A = np.eye(2)  # type: ignore[misc]
     with pytest.raises(ValueError):
         m.A[0, 0] = 1.0
+
+
+# ---------------------------------------------------------------------------- resample
+def _zoh_plant(rng, ts):
+    """A continuous stable 2nd-order system and its exact ZOH discretisation at ``ts``."""
+    Ac = np.array([[0.0, 1.0], [-40.0, -0.8]])
+    BEc = rng.normal(size=(2, 3))
+    sys_d = control.c2d(control.ss(Ac, BEc, np.eye(2), 0), ts, method="zoh")
+    return Ac, BEc, sys_d
+
+
+@pytest.mark.parametrize("m", [2, 5])
+def test_resample_integer_ratio_is_exact_zoh(rng, m):
+    # the ZOH discretisation at m*ts is A^m, sum A^j [B E]: compare with control.c2d (rounding only)
+    ts = 1e-3
+    Ac, BEc, d1 = _zoh_plant(rng, ts)
+    model = NLSSModel(A=d1.A, B=d1.B[:, 0], C=[1.0, 0.0], E=d1.B[:, 1:], zeta_powers=(2, 3), ts=ts)
+    dm = control.c2d(control.ss(Ac, BEc, np.eye(2), 0), m * ts, method="zoh")
+    r = model.resample(m * ts)
+    assert r.ts == m * ts
+    np.testing.assert_allclose(r.A, dm.A, rtol=1e-10, atol=1e-13)
+    np.testing.assert_allclose(np.column_stack([r.B, r.E]), dm.B, rtol=1e-9, atol=1e-14)
+
+
+def test_resample_fractional_ratio_matches_zoh_and_round_trips(rng):
+    ts = 2e-3
+    Ac, BEc, d1 = _zoh_plant(rng, ts)
+    model = NLSSModel(A=d1.A, B=d1.B[:, 0], C=[1.0, 0.0], E=d1.B[:, 1:], zeta_powers=(2, 3), ts=ts)
+    half = model.resample(ts / 2)  # matrix-logarithm route
+    dh = control.c2d(control.ss(Ac, BEc, np.eye(2), 0), ts / 2, method="zoh")
+    np.testing.assert_allclose(half.A, dh.A, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(np.column_stack([half.B, half.E]), dh.B, rtol=1e-8, atol=1e-13)
+    back = half.resample(ts)  # integer route
+    np.testing.assert_allclose(back.A, model.A, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(back.E, model.E, rtol=1e-8, atol=1e-13)
+
+
+def test_resample_same_ts_and_errors():
+    m = NLSSModel.floren_table_b3()
+    assert m.resample(m.ts) is m
+    with pytest.raises(DimensionError, match="ts"):
+        m.resample(-1.0)
+    flip = NLSSModel(A=[[-0.5]], B=[1.0], C=[1.0], E=[[0.1]], zeta_powers=(3,), ts=1.0)
+    with pytest.raises(DimensionError, match="negative real axis"):
+        flip.resample(0.5)
+
+
+def test_resample_table_b4_to_the_inner_rate_of_section_5():
+    # §5: model at 1/1024 s, inner loop at 1/512 s; the linear part stays stable, same DC gain
+    m = NLSSModel.floren_table_b4()
+    r = m.resample(1 / 512)
+    assert r.is_stable()
+    dc = lambda mod: float(mod.C @ np.linalg.solve(np.eye(mod.nx) - mod.A, mod.B))  # noqa: E731
+    assert dc(r) == pytest.approx(dc(m), rel=1e-9)

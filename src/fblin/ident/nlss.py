@@ -418,6 +418,74 @@ class NLSSModel:
             v = self.A @ v
         return out
 
+    def resample(self, ts: float) -> NLSSModel:
+        r"""The same model at another sample time, with :math:`u` and :math:`\zeta(y)` held over each new period.
+
+        For :math:`t_s' = m\,t_s`, :math:`m` a positive integer (the usual case: a slower
+        controller rate),
+
+        .. math:: A' = A^m, \qquad B' = \sum_{j<m} A^j B, \qquad E' = \sum_{j<m} A^j E,
+
+        which is exact for the linear part when the model is the zero-order-hold discretisation
+        of a continuous system, and holds :math:`\zeta(y)` at its value at the start of the
+        period (accurate when :math:`y` moves little within it).  Any other ratio goes through
+        the continuous equivalent :math:`A_c = \log(A)/t_s`,
+        :math:`[B_c\ E_c] = (A - I)^{-1} A_c\,[B\ E]` and back with the zero-order hold
+        :math:`\exp(A_c t_s')`, which gives the same matrices at an integer ratio.
+
+        Parameters
+        ----------
+        ts : float
+            New sample time in seconds.
+
+        Returns
+        -------
+        NLSSModel
+            ``self`` when ``ts`` equals the current sample time (to 1e-12 relative).
+
+        Raises
+        ------
+        DimensionError
+            ``ts`` not positive and finite; a non-integer ratio and :math:`A` with an
+            eigenvalue on the closed negative real axis or at 1 (no real continuous equivalent).
+
+        Examples
+        --------
+        >>> m = NLSSModel(A=[[0.5]], B=[1.0], C=[1.0], E=[[0.1]], zeta_powers=(3,), ts=0.01)
+        >>> m2 = m.resample(0.02)
+        >>> float(m2.A[0, 0]), float(m2.B[0]), round(float(m2.E[0, 0]), 6)
+        (0.25, 1.5, 0.15)
+        """
+        ts = _positive_float(ts, "ts")
+        ratio = ts / self.ts
+        if abs(ratio - 1.0) <= 1e-12:
+            return self
+        m = round(ratio)
+        nx = self.nx
+        if m >= 1 and abs(ratio - m) <= 1e-9 * ratio:
+            A_m, S = np.eye(nx), np.zeros((nx, nx))
+            for _ in range(m):
+                S = S + A_m
+                A_m = A_m @ self.A
+            BE = S @ np.column_stack([self.B, self.E])
+        else:
+            from scipy.linalg import expm, logm
+
+            lam = np.linalg.eigvals(self.A)
+            if np.any((np.abs(lam.imag) <= 1e-12 * np.abs(lam)) & (lam.real <= 0)) or np.any(np.abs(lam - 1) <= 1e-12):
+                raise DimensionError(f"ts: resampling from {self.ts:g} s to {ts:g} s (ratio {ratio:g}, not an integer) "
+                                     f"needs a real matrix logarithm of A, but A has eigenvalues {np.round(lam, 6)} on "
+                                     f"the negative real axis or at 1; resample by an integer ratio instead")
+            Ac = np.real(logm(self.A)) / self.ts
+            BEc = np.linalg.solve(self.A - np.eye(nx), Ac @ np.column_stack([self.B, self.E]))
+            # zero-order hold at the new period: expm of [[Ac, BEc], [0, 0]] * ts
+            q = BEc.shape[1]
+            M = np.zeros((nx + q, nx + q))
+            M[:nx, :nx], M[:nx, nx:] = Ac, BEc
+            F = expm(M * ts)
+            A_m, BE = F[:nx, :nx], F[:nx, nx:]
+        return NLSSModel(A=A_m, B=BE[:, 0], C=self.C, E=BE[:, 1:], zeta_powers=self.zeta_powers, ts=ts)
+
     def linear_part(self) -> control.StateSpace:
         """The linear part :math:`(A, B, C, 0)` as a discrete-time :class:`control.StateSpace` (``dt = ts``)."""
         import control
