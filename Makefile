@@ -29,6 +29,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_simulate.py
 	$(BIN)/python benchmarks/bench_controller.py
 	$(BIN)/python benchmarks/bench_ident.py
+	$(BIN)/python benchmarks/bench_nlss_simulate.py
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache
