@@ -1,0 +1,356 @@
+r"""The multi-rate predictive linearising controller of Floren et al. (§3.1, Algorithm 1).
+
+Structure
+---------
+The outer loop supplies :math:`v(k)` every :math:`t_{s,out}`; the inner loop runs
+:math:`N_{p,\max} = t_{s,out}/t_{s,in}` times per outer period.  At the first inner step of
+period :math:`k` the reference model (eq 11) generates :math:`y_{ref}(1|k), \dots,
+y_{ref}(N_{p,\max}|k)`; at inner step :math:`i` the state estimate gives
+:math:`\bar x(i|k) = [\hat x(i) - \hat x(i-1);\; y(i)]` and the shrinking horizon
+:math:`N_p = N_{p,\max} - i` covers the references left in the period; the closed form of eq (21)
+gives :math:`\Delta u` and eq (22) the input :math:`u(i|k) = u(i-1|k) + \Delta u`.  With a
+minimum horizon :math:`N_{min} > 1`, steps with :math:`N_{p,\max} - i < N_{min}` use
+:math:`N_p = N_{min}` with the last reference :math:`y_{ref}(N_{p,\max}|k)` held (§3.1, last
+paragraphs).
+
+Offline / online split
+----------------------
+Everything that does not depend on measurements is computed in the constructor: the gains
+:math:`K = e_1^{\mathsf T}W^{-1}F`, :math:`K_x = KS_x`, :math:`K_g = KS_g` of every horizon
+(:func:`~fblin.datadriven.prediction.horizon_gains`), and, per sub-step :math:`i`, the linear maps
+that turn the period's references :math:`Y_p` and :math:`\zeta(Y_p)` into the reference part
+:math:`c_i` of :math:`\Delta u` (the terms :math:`KY_{ref}` and the reference blocks of
+:math:`K_g\Delta\tilde G`, eq 20).  Online, the first sub-step of a period computes :math:`Y_p`
+and :math:`c` (two small matrix--vector products), and every sub-step
+
+.. math::
+
+    \Delta u(i) = c_i - K_{x,\Delta}(i)\,(\hat x(i) - \hat x(i-1)) - K_{x,y}(i)\,y(i)
+                  + (K_{g,1}(i) - K_{g,0}(i))\,\zeta(y(i)) + K_{g,0}(i)\,\zeta(y(i-1)),
+
+which is eq (21)'s first entry rearranged (no solve at step time; the tests check it against the
+direct solve of eq 21 and against a least-squares solve of cost 18).
+
+References
+----------
+J. Floren, K. Classens, T. Oomen, J.-P. Noël, "Feedback linearisation of mechanical systems using
+data-driven models", §3.1 eqs (11)--(22), Algorithm 1, Fig. 3--4, Appendix A; §4.3 and §5.2
+(tuning).
+L. Wang, *Model Predictive Control System Design and Implementation Using MATLAB*, Springer, 2009,
+§1.2--1.3 (velocity form).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from ..exceptions import DimensionError
+from ..ident.nlss import NLSSModel
+from ._checks import count, nlss_model, positive, real_scalar
+from .errors import ControllerDesignError, ResampledModelWarning
+from .prediction import AugmentedModel, HorizonGains, augmented_model, horizon_gains, prediction_matrices
+
+__all__ = ["ControllerState", "LinearizingController"]
+
+_RATIO_RTOL = 1e-9      # t_out / t_in counts as an integer within this relative tolerance
+_TS_RTOL = 1e-9         # model.ts counts as t_in within this relative tolerance
+
+
+class ControllerState(NamedTuple):
+    r"""State of a :class:`LinearizingController` between two inner steps (immutable).
+
+    Attributes
+    ----------
+    n : int
+        Inner steps taken; the next step is sub-step ``n % n_p_max`` of outer period ``n // n_p_max``.
+    u : float
+        :math:`u(n-1)`, the input applied over the last inner period (0 before the first step);
+        passed to the estimator at the next step and the base of eq (22).
+    x_prev : ndarray (nx,)
+        :math:`\hat x(n-1)` (unused before the first step).
+    y_prev : float
+        :math:`y(n-1)` as used in :math:`\bar x` (unused before the first step).
+    z_prev : ndarray (s,)
+        :math:`\zeta(y(n-1))`.
+    v : float
+        :math:`v(k)` latched at the first sub-step of the current outer period.
+    x_ref : ndarray (nx,)
+        :math:`x_{ref}(N_{p,\max}|k)`, the reference model's state at the end of the current period
+        (zero in :meth:`LinearizingController.init`); it starts the next period (eq 11).
+    y_ref : ndarray (n_p_max,)
+        :math:`y_{ref}(1|k), \dots, y_{ref}(N_{p,\max}|k)` of the current period; after sub-step
+        :math:`i`, ``y_ref[i]`` is the reference for the next measurement.
+    c : ndarray (n_p_max,)
+        Reference part of :math:`\Delta u` for each sub-step of the current period.
+    estimator : Any
+        The estimator's own state.
+    """
+
+    n: int
+    u: float
+    x_prev: np.ndarray
+    y_prev: float
+    z_prev: np.ndarray
+    v: float
+    x_ref: np.ndarray
+    y_ref: np.ndarray
+    c: np.ndarray
+    estimator: Any
+
+
+@dataclass(frozen=True, eq=False)
+class LinearizingController:
+    r"""Multi-rate velocity-form predictive linearising controller (Floren et al. §3.1, Algorithm 1).
+
+    Makes the input--output map :math:`v \mapsto y` of a plant described by an
+    :class:`~fblin.ident.NLSSModel` (eq 10) follow the model's *linear part* driven by :math:`v`
+    held over each outer period (eq 11), by tracking that reference at the inner rate with the
+    closed-form predictive law of eqs (12)--(22).
+
+    Parameters
+    ----------
+    model : NLSSModel
+        :math:`x^+ = Ax + Bu + E\zeta(y)`, :math:`y = Cx`.  Its ``ts`` must equal ``t_in``, or the
+        controller re-discretises it with :meth:`~fblin.ident.NLSSModel.resample` and warns
+        (:class:`ResampledModelWarning`); ``ctrl.model`` is the model actually used.
+    t_out : float
+        Outer-loop sample time :math:`t_{s,out}` (s): :math:`v` is latched once per ``t_out``.
+    t_in : float
+        Inner-loop sample time :math:`t_{s,in}` (s): :meth:`step` is called once per ``t_in``.
+        :math:`N_{p,\max} = t_{s,out}/t_{s,in}` must be an integer (relative tolerance 1e-9).
+    Q : float
+        Weight on the tracking error, :math:`\Omega = QI` (eq 19); e.g. 1e12 for Table B.3 (§4.3).
+    R_delta : float
+        Weight on the input increments, :math:`\Psi = R_\Delta I` (eq 19); 1 in the paper.
+    estimator : object
+        State estimator with ``est = estimator.init()`` and
+        ``x_hat, est = estimator.step(est, y_measured, u_applied)`` returning :math:`\hat x(n|n)`
+        of shape (nx,) for the model actually used, ``u_applied`` being the input held over the
+        previous inner period (e.g. :class:`fblin.estimation.UKF`).
+    min_horizon : int, default 1
+        Minimum horizon :math:`N_{min} \in [1, N_{p,\max}]`; sub-steps with
+        :math:`N_{p,\max} - i < N_{min}` predict over :math:`N_{min}` steps with the last
+        reference of the period held.
+    feed_measured_output : bool, default False
+        Which output enters :math:`\bar x = [\Delta\hat x;\, y]` and :math:`\Delta\tilde G`: the
+        estimate :math:`C\hat x(n|n)` (default; the paper's "filtered output", §4.4.2) or the raw
+        measurement (the velocity form of Wang 2009, whose integral action then acts on the
+        measured output, noise included).
+
+    Attributes
+    ----------
+    n_p_max : int
+        :math:`N_{p,\max}`.
+    augmented : AugmentedModel
+        :math:`(\bar A, \bar B, \bar E, \bar C)` of eq (14).
+    gains : tuple of HorizonGains
+        ``gains[Np - 1]`` for the horizons :math:`N_p = 1, \dots, N_{p,\max}`.
+    horizons : tuple of int
+        The horizon used at each sub-step :math:`i = 0, \dots, N_{p,\max}-1`.
+
+    Raises
+    ------
+    ControllerDesignError
+        :math:`t_{s,out}/t_{s,in}` not a positive integer; ``t_out``, ``t_in``, ``Q`` or
+        ``R_delta`` not positive and finite; ``min_horizon`` outside :math:`[1, N_{p,\max}]`; the
+        linear part of the (resampled) model not asymptotically stable (the reference model
+        would diverge); ``estimator`` without ``init``/``step``.
+    DimensionError
+        ``model`` not an NLSSModel.
+
+    Notes
+    -----
+    Timing of :meth:`step`: call ``n`` (counting from 0) is sub-step :math:`i = n \bmod N_{p,\max}`
+    of outer period :math:`k = \lfloor n/N_{p,\max}\rfloor`, at :math:`t = n\,t_{s,in}`.  It takes
+    :math:`y(n)`, sampled at that instant, and returns :math:`u(n)`, to be held over
+    :math:`[t, t + t_{s,in})`.  Before the first step :math:`u(-1) = 0`,
+    :math:`\hat x(-1) = \hat x(0)` and :math:`y(-1) = y(0)` (no increment), and
+    :math:`x_{ref}(0|0) = 0`.
+
+    References
+    ----------
+    Floren et al., §3.1 eqs (11)--(22), Algorithm 1; Wang (2009), §1.2--1.3.
+
+    Examples
+    --------
+    The Table B.3 model as its own plant, with an open-loop copy of it as the estimator (exact
+    here because plant and model coincide; use a UKF in practice):
+
+    >>> from fblin.ident import NLSSModel
+    >>> model = NLSSModel.floren_table_b3()
+    >>> class OpenLoopCopy:
+    ...     def init(self):
+    ...         return None
+    ...     def step(self, x, y, u):
+    ...         x = np.zeros(2) if x is None else model.A @ x + model.B * u + model.E @ model.zeta(model.C @ x)
+    ...         return x, x
+    >>> ctrl = LinearizingController(model, t_out=0.01, t_in=0.001, Q=1e12, R_delta=1.0,
+    ...                              estimator=OpenLoopCopy())
+    >>> ctrl.n_p_max, ctrl.horizons[:3]
+    (10, (10, 9, 8))
+    >>> state, x, err = ctrl.init(), np.zeros(2), 0.0
+    >>> for n in range(200):                            # 0.2 s of a 0.1 N step
+    ...     y = float(model.C @ x)
+    ...     err = max(err, abs(y - (state.y_ref[(n - 1) % 10] if n else 0.0)))
+    ...     u, state = ctrl.step(state, y, 0.1)
+    ...     x = model.A @ x + model.B * u + model.E @ model.zeta(y)
+    >>> bool(err < 1e-2 * np.max(np.abs(state.y_ref)))  # tracks y_ref to < 1 % of its size
+    True
+    """
+
+    model: NLSSModel
+    t_out: float
+    t_in: float
+    Q: float
+    R_delta: float
+    estimator: Any
+    min_horizon: int = 1
+    feed_measured_output: bool = False
+    n_p_max: int = field(init=False)
+    augmented: AugmentedModel = field(init=False, repr=False)
+    gains: tuple[HorizonGains, ...] = field(init=False, repr=False)
+    horizons: tuple[int, ...] = field(init=False)
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        model = nlss_model(self.model)
+        t_out, t_in = positive(self.t_out, "t_out"), positive(self.t_in, "t_in")
+        ratio = t_out / t_in
+        N = round(ratio)
+        if N < 1 or abs(ratio - N) > _RATIO_RTOL * ratio:
+            raise ControllerDesignError(
+                f"t_out / t_in: the outer period must be an integer multiple of the inner one "
+                f"(N_p,max = t_out/t_in in N, Floren et al. §3.1); got t_out = {t_out:g} s, t_in = {t_in:g} s, "
+                f"ratio {ratio:.12g}; choose t_in = t_out / N for an integer N >= 1")
+        Q, R = positive(self.Q, "Q"), positive(self.R_delta, "R_delta")
+        min_h = count(self.min_horizon, "min_horizon", 1, ControllerDesignError)
+        if min_h > N:
+            raise ControllerDesignError(
+                f"min_horizon: expected an integer in [1, N_p,max] = [1, {N}], got {min_h}")
+        if not (callable(getattr(self.estimator, "init", None)) and callable(getattr(self.estimator, "step", None))):
+            raise ControllerDesignError(
+                f"estimator: expected an object with init() and step(state, y_measured, u_applied) "
+                f"(e.g. fblin.estimation.UKF), got {type(self.estimator).__name__}")
+        if abs(model.ts - t_in) > _TS_RTOL * t_in:
+            warnings.warn(ResampledModelWarning(
+                f"model.ts = {model.ts:g} s differs from t_in = {t_in:g} s; the controller uses the model "
+                f"re-discretised at t_in (NLSSModel.resample, u and zeta(y) held over t_in), exposed as "
+                f"ctrl.model; give a model identified at t_in to avoid this"), stacklevel=3)
+            model = model.resample(t_in)
+        if not model.is_stable():
+            rho = float(np.max(np.abs(np.linalg.eigvals(model.A))))
+            raise ControllerDesignError(
+                f"model: the linear part is not asymptotically stable (spectral radius of A = {rho:.6g} >= 1), "
+                f"so the reference model of eq (11) would diverge; stabilise the model's linear part "
+                f"(e.g. re-identify with stability enforced)")
+        aug = augmented_model(model)
+        gains = tuple(horizon_gains(prediction_matrices(aug, Np), Q=Q, R_delta=R) for Np in range(1, N + 1))
+        horizons = tuple(max(N - i, min_h) for i in range(N))
+        for name, value in (("model", model), ("t_out", t_out), ("t_in", t_in), ("Q", Q), ("R_delta", R),
+                            ("min_horizon", min_h), ("feed_measured_output", bool(self.feed_measured_output)),
+                            ("n_p_max", N), ("augmented", aug), ("gains", gains), ("horizons", horizons)):
+            set_(self, name, value)
+        self._assemble()
+
+    def _assemble(self) -> None:
+        """Per-sub-step maps: reference part c = M_r Y_p + M_z vec(zeta(Y_p)) and the measurement gains."""
+        model, N, nx, s = self.model, self.n_p_max, self.model.nx, self.model.s
+        Mr, Mz = np.zeros((N, N)), np.zeros((N, N, s))
+        kdx, ky, kz, kzp = np.zeros((N, nx)), np.zeros(N), np.zeros((N, s)), np.zeros((N, s))
+        for i, Np in enumerate(self.horizons):
+            g = self.gains[Np - 1]
+            idx = np.minimum(i + np.arange(1, Np + 1), N) - 1        # y_ref(i+j|k), last one held
+            np.add.at(Mr[i], idx, g.K)
+            Kg_next = np.vstack([g.K_g[1:], np.zeros((1, s))])
+            np.add.at(Mz[i], idx[:-1], -(g.K_g - Kg_next)[1:])       # zeta(y_ref(i+j)), j = 1..Np-1
+            kdx[i], ky[i] = g.K_x[:nx], g.K_x[nx]
+            kz[i], kzp[i] = Kg_next[0] - g.K_g[0], g.K_g[0]
+        # reference model over one period: Y_p = Phi x_ref0 + Gam v, x_ref(N) = A_N x_ref0 + B_N v
+        Phi, Gam = np.empty((N, nx)), np.empty(N)
+        A_j, B_j = np.eye(nx), np.zeros(nx)
+        for j in range(N):
+            B_j = model.A @ B_j + model.B
+            A_j = model.A @ A_j
+            Phi[j], Gam[j] = model.C @ A_j, model.C @ B_j
+        set_ = object.__setattr__
+        for name, value in (("_Mr", Mr), ("_Mz", Mz.reshape(N, N * s)), ("_kdx", kdx), ("_ky", ky), ("_kz", kz),
+                            ("_kzp", kzp), ("_Phi", Phi), ("_Gam", Gam), ("_AN", A_j), ("_BN", B_j),
+                            ("_powers", np.array(model.zeta_powers, dtype=float))):
+            value.setflags(write=False)
+            set_(self, name, value)
+
+    def init(self) -> ControllerState:
+        r"""The state before the first inner step: :math:`u(-1) = 0`, :math:`x_{ref}(0|0) = 0`, the estimator's ``init()``."""
+        nx, s, N = self.model.nx, self.model.s, self.n_p_max
+        return ControllerState(n=0, u=0.0, x_prev=np.zeros(nx), y_prev=0.0, z_prev=np.zeros(s), v=0.0,
+                               x_ref=np.zeros(nx), y_ref=np.zeros(N), c=np.zeros(N),
+                               estimator=self.estimator.init())
+
+    def step(self, state: ControllerState, y_measured: float, v: float) -> tuple[float, ControllerState]:
+        r"""One inner step: estimate the state from :math:`y(n)`, return :math:`u(n)` and the next state.
+
+        Parameters
+        ----------
+        state : ControllerState
+            From :meth:`init` or the previous :meth:`step`.
+        y_measured : float
+            The output sampled now, :math:`y(n)`, at :math:`t = n\,t_{s,in}`.
+        v : float
+            The outer-loop input.  Read only at the first sub-step of each outer period
+            (``state.n % n_p_max == 0``), where it is latched as :math:`v(k)`; at the other
+            sub-steps it is checked to be finite and otherwise ignored (the caller holds it over
+            ``t_out``).
+
+        Returns
+        -------
+        u : float
+            :math:`u(n) = u(n-1) + \Delta u^*` (eq 22), to be held over :math:`[t, t + t_{s,in})`.
+        state : ControllerState
+
+        Raises
+        ------
+        DimensionError
+            ``y_measured`` or ``v`` not a real scalar, or NaN/inf (the message gives the inner
+            step, outer period and sub-step); the estimator returned a state of the wrong shape
+            or a non-finite one.
+        """
+        n = state.n
+        N = self.n_p_max
+        i = n % N
+        y_m = real_scalar(y_measured, "y_measured")
+        v = real_scalar(v, "v")
+        if not (math.isfinite(y_m) and math.isfinite(v)):
+            which = "y_measured" if not math.isfinite(y_m) else "v"
+            raise DimensionError(f"{which}: got {y_m if which == 'y_measured' else v} at inner step {n} "
+                                 f"(outer period {n // N}, sub-step {i}); the controller needs finite values "
+                                 f"(drop or repair the sample before calling step)")
+        x_hat, est = self.estimator.step(state.estimator, y_m, state.u)
+        x_hat = np.asarray(x_hat, dtype=float)
+        if x_hat.shape != self._kdx.shape[1:]:
+            raise DimensionError(f"estimator: step returned a state of shape {x_hat.shape} at inner step {n}; "
+                                 f"expected ({self.model.nx},) for ctrl.model")
+        y = y_m if self.feed_measured_output else float(self.model.C @ x_hat)
+        z = y ** self._powers
+        if i == 0:
+            v_k = v
+            x_ref0 = state.x_ref
+            y_ref = self._Phi @ x_ref0 + self._Gam * v_k
+            x_ref = self._AN @ x_ref0 + self._BN * v_k
+            c = self._Mr @ y_ref + self._Mz @ (y_ref[:, None] ** self._powers).ravel()
+        else:
+            v_k, x_ref, y_ref, c = state.v, state.x_ref, state.y_ref, state.c
+        if n == 0:
+            du = c[0] - self._ky[0] * y + (self._kz[0] + self._kzp[0]) @ z
+        else:
+            du = (c[i] - self._kdx[i] @ (x_hat - state.x_prev) - self._ky[i] * y + self._kz[i] @ z
+                  + self._kzp[i] @ state.z_prev)
+        u = state.u + float(du)
+        if not math.isfinite(u):
+            raise DimensionError(f"estimator: the state estimate {x_hat} at inner step {n} (outer period {n // N}, "
+                                 f"sub-step {i}) gives a non-finite input; check the estimator's tuning and data")
+        return u, ControllerState(n + 1, u, x_hat, y, z, v_k, x_ref, y_ref, c, est)
