@@ -119,12 +119,10 @@ def plant(u: np.ndarray, *, seed: int, workers: int = 1, fs: float = FS) -> np.n
 
     if workers <= 1 or u.shape[0] < 2:
         return duffing_response(u, fs=fs, snr_db=40.0, seed=seed)
-    import concurrent.futures
-    import multiprocessing
+    from fblin.parallel import parallel_map
 
     chunks = [(c, fs) for c in np.array_split(u, min(workers, u.shape[0]))]
-    with concurrent.futures.ProcessPoolExecutor(len(chunks), mp_context=multiprocessing.get_context("spawn")) as ex:
-        Y = np.concatenate(list(ex.map(_plant_chunk, chunks)))
+    Y = np.concatenate(parallel_map(_plant_chunk, chunks, workers=len(chunks), desc="Duffing records"))
     sigma = np.std(Y, axis=1, keepdims=True) * 10.0 ** (-40.0 / 20.0)
     return Y + sigma * np.random.default_rng(seed).standard_normal(Y.shape)
 
