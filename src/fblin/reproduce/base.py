@@ -9,6 +9,7 @@ claims of the paper it checked, each with the measured value and the verdict.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -59,14 +60,16 @@ def _jsonable(value: Any) -> Any:
     if isinstance(value, np.ndarray):
         return _jsonable(value.tolist())
     if isinstance(value, (np.floating, np.integer, np.bool_)):
-        return value.item()
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None  # strict JSON has no NaN/Infinity: a missing or unbounded value
     if isinstance(value, Path):
         return str(value)
     return value
 
 
 def write_metrics(out_dir: Path, name: str, metrics: dict[str, Any], claims: tuple[Claim, ...]) -> Path:
-    """Write ``metrics.json`` (metrics plus the claims) into ``out_dir``."""
+    """Write ``metrics.json`` (metrics plus the claims) into ``out_dir``; non-finite numbers become ``null``."""
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / "metrics.json"
     doc = {"reproduction": name, "metrics": _jsonable(metrics),
