@@ -1,0 +1,408 @@
+r"""Unscented Kalman filter for the identified output-feedback model (Floren et al. §3.1, eq 10).
+
+The model and its noise (additive, zero-mean, white):
+
+.. math::
+
+    x(k) = A x(k-1) + B u(k-1) + E\,\zeta(Cx(k-1)) + w(k-1), \quad
+    y(k) = C x(k) + v(k), \qquad w \sim (0, Q), \; v \sim (0, R).
+
+One step at sample :math:`k` (Wan & van der Merwe 2000, the additive-noise
+form; Julier & Uhlmann 2004):
+
+*Prediction* (skipped at :math:`k = 0`, where the prior of :math:`x(0)` is
+:math:`(x_0, P_0)`): with :math:`SS^{\mathsf T} = P(k-1|k-1)`, offsets
+:math:`\Delta_i = S\xi_i` (the directions of the sigma-point strategy) and
+:math:`D_i = f(\hat x + \Delta_i, u) - f(\hat x, u)`,
+
+.. math::
+
+    \hat x^- = f(\hat x, u) + \sum_i W^{(m)}_i D_i, \qquad
+    P^- = \sum_i W^{(c)}_i \tilde D_i \tilde D_i^{\mathsf T} + Q, \qquad
+    \tilde D_i = D_i - \textstyle\sum_j W^{(m)}_j D_j .
+
+*Update* with :math:`y(k)`: with :math:`S^-S^{-\mathsf T} = P^-`,
+
+.. math::
+
+    \hat y = C\hat x^-, \quad P_{xy} = P^-C^{\mathsf T}, \quad P_{yy} = CP^-C^{\mathsf T} + R, \quad
+    K = P_{xy}/P_{yy}, \quad \hat x = \hat x^- + K\,(y(k) - \hat y), \\
+    P = (I - KC)\,P^-(I - KC)^{\mathsf T} + KRK^{\mathsf T} = W W^{\mathsf T}, \qquad
+    W = \bigl[(I - KC)S^- \;\; \sqrt R\,K\bigr].
+
+The measurement moments :math:`\hat y, P_{xy}, P_{yy}` are what the unscented
+transform of the linear map :math:`h(x) = Cx` gives exactly (the transform is
+exact for affine maps); ``closed_form_update=True`` (default) uses the closed
+forms above, ``False`` redraws sigma points from :math:`(\hat x^-, P^-)` and
+takes the moments by the unscented transform -- the general path, equal to
+rounding.
+
+Numerical choices
+-----------------
+* **Deviation form.**  The sigma points :math:`\hat x + \Delta_i` are never
+  formed: :class:`~fblin.estimation.functions.NLSSFunctions` computes
+  :math:`D_i` directly from :math:`\Delta_i` (:math:`A\Delta_i` plus a binomial
+  expansion of the output monomials), so the prediction keeps full relative
+  precision with the paper's variances (:math:`R = 1.13\cdot10^{-14}\,\mathrm m^2`
+  against states of order :math:`10^{-2}`), and the large negative central
+  weight of a small :math:`\alpha` never multiplies anything but
+  :math:`D_0 = 0`.
+* **Factored Joseph update.**  The covariance update is Joseph's form, written
+  as the Gram matrix :math:`WW^{\mathsf T}` of a factor built from
+  :math:`S^-`: symmetric and positive semidefinite by construction, for any
+  gain, with rounding errors relative to :math:`\|S^-\|\,\|W\|` rather than
+  :math:`\|P^-\|`.  The short form :math:`P^- - KP_{yy}K^{\mathsf T}`
+  subtracts nearly equal matrices whenever the measurement is much more
+  precise than the prior (a wide :math:`P_0` against a tiny :math:`R`) and
+  can lose definiteness -- the failure reported for filterpy below.  Joseph's
+  form applies exactly because the output map of eq (10) is linear.
+* **Robust square root.**  :func:`~fblin.estimation.sigma_points.psd_sqrt`:
+  Cholesky, and for a numerically singular matrix an eigen-decomposition with
+  negative eigenvalues clipped to zero (exact for a positive semidefinite
+  matrix and, unlike a jitter, adding no variance).
+
+Why not filterpy
+----------------
+The project's guide prefers a well-kept library; filterpy's
+``UnscentedKalmanFilter`` was not used, for three reasons.  (1) It keeps the
+filter state (``x``, ``P``, ``sigmas_f``) on the object and mutates it in
+``predict``/``update``, against the explicit-state contract
+(``state = ukf.init()``, ``x, state = ukf.step(state, y, u)``); its issue #172
+("EKF and UKF differ on linear problem with linear measurement") is that hidden
+state at work: ``update`` reused the sigma points stored by ``predict`` instead
+of redrawing them from the predicted covariance, and the unit tests passed only
+because of the particular ``Q`` they used.  (2) Its default square root,
+``scipy.linalg.cholesky``, raises on a covariance that is singular or slightly
+indefinite after rounding (issues #62, "n-th leading minor not positive
+definite", answered with the symmetrisation ``P = (P + P')/2``, and #218, the
+same error after an update), and its ``test_linear_rts`` was reported in #172
+to lose definiteness for a very small ``R`` -- the regime of the paper.
+(3) It is not installed here; the filter below is small and is tested against
+an independent Kalman filter (tests/estimation).
+
+References
+----------
+J. Floren, K. Classens, T. Oomen, J.-P. Noël, "Feedback linearisation of
+mechanical systems using data-driven models", §3.1 (UKF with hyperparameters
+:math:`Q_{UKF}`, :math:`R_{UKF}`), §4.3 (:math:`R_{UKF} = 1.13\cdot10^{-14}\,\mathrm m^2`,
+:math:`Q_{UKF} = 0.05R_{UKF}I_2`), §5 (:math:`3.39\cdot10^{-15}`, :math:`10R_{UKF}I_4`).
+S. J. Julier, J. K. Uhlmann, "A new extension of the Kalman filter to nonlinear
+systems", Proc. SPIE 3068 (1997) 182--193.
+S. J. Julier, J. K. Uhlmann, "Unscented filtering and nonlinear estimation",
+Proc. IEEE 92(3) (2004) 401--422.
+E. A. Wan, R. van der Merwe, "The unscented Kalman filter for nonlinear
+estimation", Proc. IEEE AS-SPCC (2000) 153--158, Algorithm 3.1.
+R. S. Bucy, P. D. Joseph, *Filtering for Stochastic Processes with Applications
+to Guidance*, Interscience (1968) (Joseph's form); G. J. Bierman,
+*Factorization Methods for Discrete Sequential Estimation*, Academic Press (1977).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import KW_ONLY, dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from ..exceptions import DimensionError
+from .errors import EstimationError
+from .functions import NLSSFunctions
+from .sigma_points import MerweScaledSigmaPoints, SigmaPoints, _centred, _covariance, psd_sqrt
+
+__all__ = ["UKF", "UKFState"]
+
+_SYMMETRY_RTOL = 1e-10   # |M - M^T| <= rtol * max|M|: rounding of a covariance assembled by hand
+_PSD_RTOL = 1e-12        # smallest eigenvalue >= -rtol * largest |eigenvalue|
+
+
+class UKFState(NamedTuple):
+    r"""Filter state between steps (immutable; arrays are read-only).
+
+    Attributes
+    ----------
+    x : ndarray (n,)
+        After :meth:`UKF.init`, the prior mean :math:`x_0` of :math:`x(0)`; after
+        a step at sample :math:`k`, the posterior mean :math:`\hat x(k|k)`.
+    P : ndarray (n, n)
+        The matching covariance :math:`P_0` or :math:`P(k|k)`.
+    k : int
+        Index of the next sample to process (the number of measurements processed so far).
+    innovation : float or None
+        :math:`y(k) - \hat y(k|k-1)` of the last step (``None`` before the first).
+    innovation_variance : float or None
+        Its predicted variance :math:`P_{yy} = CP(k|k-1)C^{\mathsf T} + R`.
+    """
+
+    x: np.ndarray
+    P: np.ndarray
+    k: int
+    innovation: float | None = None
+    innovation_variance: float | None = None
+
+    @property
+    def nis(self) -> float | None:
+        r"""Normalised innovation squared :math:`e^2/P_{yy}` of the last step; :math:`\chi^2_1` for a consistent filter."""
+        if self.innovation is None or self.innovation_variance is None:
+            return None
+        return self.innovation ** 2 / self.innovation_variance
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+def _symmetric(M: np.ndarray, name: str) -> np.ndarray:
+    scale = float(np.max(np.abs(M)))
+    if float(np.max(np.abs(M - M.T))) > _SYMMETRY_RTOL * scale:
+        raise DimensionError(f"{name}: a covariance must be symmetric, got max|{name} - {name}.T| = "
+                             f"{np.max(np.abs(M - M.T)):.3g} against max|{name}| = {scale:.3g}; "
+                             f"symmetrise it, e.g. 0.5 * ({name} + {name}.T)")
+    return _readonly(0.5 * (M + M.T))
+
+
+def _variance(value: Any) -> float:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise DimensionError(f"R: expected the measurement noise variance as a positive number, got {value!r}") from None
+    if arr.size != 1 or arr.ndim > 2:
+        raise DimensionError(f"R: the model has one output, so R is a scalar (or a (1, 1) array), got shape {arr.shape}")
+    r = float(arr.reshape(()))
+    if not (math.isfinite(r) and r > 0):
+        raise DimensionError(f"R: expected a positive finite variance, got {r!r}; a noise-free output (R = 0) "
+                             f"is not supported (the innovation variance must stay positive)")
+    return r
+
+
+def _finite(value: Any, name: str, k: int) -> float:
+    if type(value) is not float:
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise DimensionError(f"{name}: expected a real number at step k={k}, got {value!r}") from None
+        if arr.size != 1:
+            raise DimensionError(f"{name}: expected a scalar at step k={k} (single-output model), got shape {arr.shape}")
+        value = float(arr.reshape(()))
+    if not math.isfinite(value):
+        raise EstimationError(f"{name} at step k={k} is {value}: the filter needs finite data; "
+                              f"drop or interpolate the sample before calling step()")
+    return value
+
+
+@dataclass(frozen=True, eq=False)
+class UKF:
+    r"""Unscented Kalman filter for :math:`x^+ = Ax + Bu + E\zeta(Cx) + w`, :math:`y = Cx + v` (Floren eq 10).
+
+    Parameters
+    ----------
+    model : NLSSModel or duck-typed equivalent
+        Object with ``A`` (n, n), ``B`` (n,), ``C`` (n,), ``E`` (n, s) and
+        ``zeta_powers`` (see :class:`~fblin.estimation.functions.NLSSFunctions`).
+    Q : array_like (n, n)
+        Process noise covariance :math:`Q_{UKF}`, symmetric positive semidefinite.
+    R : float or array_like (1, 1)
+        Measurement noise variance :math:`R_{UKF} > 0`.
+    x0 : array_like (n,)
+        Prior mean of :math:`x(0)`.
+    P0 : array_like (n, n)
+        Prior covariance of :math:`x(0)`, symmetric positive definite.
+    sigma_points : SigmaPoints, optional
+        Sigma-point strategy; default :class:`MerweScaledSigmaPoints` ``()``
+        (:math:`\alpha = 1, \beta = 2, \kappa = 0`).
+    closed_form_update : bool, default True
+        Measurement moments in closed form (exact for :math:`h(x) = Cx`) or,
+        when False, by the unscented transform of redrawn sigma points.
+
+    Raises
+    ------
+    DimensionError
+        A wrong shape or non-finite entry (the message names the argument),
+        ``Q`` not symmetric positive semidefinite, ``P0`` not symmetric
+        positive definite, ``R`` not positive, a strategy that does not follow
+        :class:`SigmaPoints` or whose mean weights do not sum to one.
+
+    Notes
+    -----
+    See the module notes for the algorithm and its numerical choices.  One
+    step costs about 20 µs for :math:`n = 2` (``benchmarks/bench_ukf.py``).
+
+    References
+    ----------
+    Floren et al. §3.1, §4.3, §5; Wan & van der Merwe (2000); Julier & Uhlmann (1997, 2004).
+
+    Examples
+    --------
+    A linear model (``E = 0``) is filtered exactly as by a Kalman filter:
+
+    >>> from fblin.ident import NLSSModel
+    >>> m = NLSSModel(A=[[0.9]], B=[1.0], C=[1.0], E=[[0.0]], zeta_powers=(3,))
+    >>> ukf = UKF(m, Q=[[0.1]], R=1.0, x0=[0.0], P0=[[1.0]])
+    >>> state = ukf.init()
+    >>> x_hat, state = ukf.step(state, 1.0)         # k = 0: update only, K = 1/2
+    >>> x_hat.tolist(), state.P.tolist()
+    ([0.5], [[0.5]])
+    >>> x_hat, state = ukf.step(state, 2.0, 0.0)    # k = 1: predict with u(0) = 0, then update
+    >>> round(float(x_hat[0]), 6), state.k     # 0.45 + (0.505 / 1.505) * (2 - 0.45)
+    (0.9701, 2)
+    """
+
+    model: Any
+    _: KW_ONLY
+    Q: Any
+    R: Any
+    x0: Any
+    P0: Any
+    sigma_points: SigmaPoints | None = None
+    closed_form_update: bool = True
+    functions: NLSSFunctions = field(init=False, repr=False)
+    _xi: np.ndarray = field(init=False, repr=False)
+    _wm: np.ndarray = field(init=False, repr=False)
+    _wc: np.ndarray = field(init=False, repr=False)
+    _sqrt_r: float = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        fns = NLSSFunctions(self.model)
+        n = fns.nx
+        set_(self, "functions", fns)
+        Q = _symmetric(_covariance(self.Q, "Q", n), "Q")
+        lam = np.linalg.eigvalsh(Q)
+        if lam[0] < -_PSD_RTOL * max(float(np.max(np.abs(lam))), 0.0):
+            raise DimensionError(f"Q: the process noise covariance must be positive semidefinite, got smallest "
+                                 f"eigenvalue {lam[0]:.3g}")
+        set_(self, "Q", Q)
+        set_(self, "R", _variance(self.R))
+        set_(self, "_sqrt_r", math.sqrt(self.R))
+        try:
+            x0 = np.array(self.x0, dtype=float)
+        except (TypeError, ValueError):
+            raise DimensionError(f"x0: expected a real vector of shape ({n},), got {self.x0!r}") from None
+        if x0.shape != (n,) or not np.all(np.isfinite(x0)):
+            raise DimensionError(f"x0: expected a finite vector of shape ({n},) (the model has {n} states), "
+                                 f"got shape {x0.shape}" + ("" if x0.shape != (n,) else " with NaN or inf"))
+        set_(self, "x0", _readonly(x0))
+        P0 = _symmetric(_covariance(self.P0, "P0", n), "P0")
+        try:
+            np.linalg.cholesky(P0)
+        except np.linalg.LinAlgError:
+            raise DimensionError(f"P0: the prior covariance must be positive definite, got eigenvalues "
+                                 f"{np.linalg.eigvalsh(P0).tolist()}; give a small positive variance to a "
+                                 f"state you know (e.g. 1e-12 times the others)") from None
+        set_(self, "P0", P0)
+        if not isinstance(self.closed_form_update, (bool, np.bool_)):
+            raise DimensionError(f"closed_form_update: expected True or False, got {self.closed_form_update!r}")
+        self._set_strategy(n)
+
+    def _set_strategy(self, n: int) -> None:
+        strategy = MerweScaledSigmaPoints() if self.sigma_points is None else self.sigma_points
+        if not isinstance(strategy, SigmaPoints):
+            raise DimensionError(f"sigma_points: expected a strategy with directions(n) and weights(n) "
+                                 f"(e.g. MerweScaledSigmaPoints(), JulierSigmaPoints(kappa=1.0)), got {strategy!r}")
+        xi = np.array(strategy.directions(n), dtype=float)
+        wm, wc = (np.array(w, dtype=float) for w in strategy.weights(n))
+        N = xi.shape[0] if xi.ndim == 2 else -1
+        if xi.shape != (N, n) or wm.shape != (N,) or wc.shape != (N,):
+            raise DimensionError(f"sigma_points: directions must be (N, {n}) and both weights (N,), got "
+                                 f"{xi.shape}, {wm.shape}, {wc.shape}")
+        if not (np.all(np.isfinite(xi)) and np.all(np.isfinite(wm)) and np.all(np.isfinite(wc))):
+            raise DimensionError("sigma_points: directions and weights must be finite")
+        if abs(float(wm.sum()) - 1.0) > 1e-12 * float(np.sum(np.abs(wm))):
+            raise DimensionError(f"sigma_points: the mean weights must sum to one, got {float(wm.sum())!r}")
+        set_ = object.__setattr__
+        set_(self, "sigma_points", strategy)
+        set_(self, "_xi", _readonly(xi))
+        set_(self, "_wm", _readonly(wm))
+        set_(self, "_wc", _readonly(wc))
+
+    @property
+    def nx(self) -> int:
+        """State dimension :math:`n`."""
+        return self.functions.nx
+
+    def init(self) -> UKFState:
+        """The state before the first measurement: the prior :math:`(x_0, P_0)` of :math:`x(0)`, ``k = 0``."""
+        return UKFState(self.x0, self.P0, 0)
+
+    def step(self, state: UKFState, y_measured: float, u_applied: float | None = None) -> tuple[np.ndarray, UKFState]:
+        r"""Process the measurement :math:`y(k)`, :math:`k` = ``state.k``: predict (if :math:`k > 0`), then update.
+
+        Parameters
+        ----------
+        state : UKFState
+            From :meth:`init` or the previous :meth:`step`.
+        y_measured : float
+            The measured output :math:`y(k)`.
+        u_applied : float, optional
+            The input applied over :math:`[k-1, k)`, i.e. :math:`u(k-1)`, that
+            drives the prediction from :math:`\hat x(k-1|k-1)`.  Required for
+            :math:`k > 0`; ignored at :math:`k = 0`, where there is nothing to
+            predict (the prior of :math:`x(0)` is :math:`(x_0, P_0)`).
+
+        Returns
+        -------
+        x_hat : ndarray (n,)
+            Posterior mean :math:`\hat x(k|k)` (read-only; the same array as ``state.x``).
+        state : UKFState
+            The new state (``k + 1``, :math:`P(k|k)`, the innovation and its variance).
+
+        Raises
+        ------
+        EstimationError
+            ``y_measured`` or ``u_applied`` NaN or infinite, or the filter
+            diverged (non-finite or non-positive innovation variance); the
+            message names the step :math:`k`.
+        DimensionError
+            ``state`` not a :class:`UKFState`, a non-scalar measurement or input.
+        """
+        if not isinstance(state, UKFState):
+            raise DimensionError(f"state: expected the UKFState returned by init() or step(), got {type(state).__name__}")
+        k = state.k
+        y = _finite(y_measured, "y_measured", k)
+        if k > 0:
+            if u_applied is None:
+                raise DimensionError(f"u_applied: the input applied over [k-1, k) is needed to predict at step k={k}")
+            x, P = self._predict(state.x, state.P, _finite(u_applied, "u_applied", k), k)
+        else:
+            x, P = state.x, state.P
+        return self._update(x, P, y, k)
+
+    def _sqrt(self, P: np.ndarray, k: int) -> np.ndarray:
+        try:
+            return psd_sqrt(P)
+        except np.linalg.LinAlgError:
+            raise EstimationError(f"step k={k}: the covariance is not finite (the filter diverged); "
+                                  f"check the model, Q and R") from None
+
+    def _predict(self, x: np.ndarray, P: np.ndarray, u: float, k: int) -> tuple[np.ndarray, np.ndarray]:
+        offsets = self._xi @ self._sqrt(P, k).T
+        f0, D = self.functions.process_deviations(x, offsets, u)
+        delta, Dc = _centred(D, self._wm)
+        return f0 + delta, Dc.T @ (self._wc[:, None] * Dc) + self.Q
+
+    def _update(self, x: np.ndarray, P: np.ndarray, y: float, k: int) -> tuple[np.ndarray, UKFState]:
+        S = self._sqrt(P, k)
+        C = self.functions.C
+        g = C @ S                                        # C S^-, so C P^- C^T = g g^T
+        if self.closed_form_update:
+            y_hat = float(C @ x)
+            pxy = S @ g
+            pyy = float(g @ g) + self.R
+        else:
+            offsets = self._xi @ S.T
+            h0, dy = self.functions.measurement_deviations(x, offsets)
+            delta_y, Dy = _centred(dy, self._wm)
+            _, Dx = _centred(offsets, self._wm)
+            wDy = self._wc * Dy
+            y_hat = h0 + float(delta_y)
+            pxy = Dx.T @ wDy
+            pyy = float(Dy @ wDy) + self.R
+        e = y - y_hat
+        if not (math.isfinite(e) and math.isfinite(pyy) and pyy > 0):
+            raise EstimationError(f"step k={k}: the prediction diverged (innovation {e!r}, innovation variance "
+                                  f"{pyy!r}); check the model, Q and R, and that u_applied is u(k-1)")
+        K = pxy / pyy
+        W = np.concatenate((S - K[:, None] * g, (self._sqrt_r * K)[:, None]), axis=1)
+        x_new = _readonly(x + K * e)
+        return x_new, UKFState(x_new, _readonly(W @ W.T), k + 1, e, pyy)
