@@ -15,9 +15,11 @@ The plant is integrated across each hold interval by the sampled mode of
 :func:`fblin.simulate` (compiled Dormand--Prince 5(4), error-controlled).
 
 The controller's internal signals are logged when it offers them: an optional
-method ``ctrl.signals(state) -> Mapping[str, float]`` whose keys ``"y_hat"`` (the
-filtered output :math:`C\hat x`) and ``"y_ref"`` (the reference output of eq 11) are
-recorded after every step (NaN otherwise).  Table 2 of the paper is built from them:
+method ``ctrl.signals(state) -> Mapping[str, float]``, called after every step with the
+new state, whose keys ``"y_hat"`` (the filtered output :math:`C\hat x(k)` of this step)
+and ``"y_ref_next"`` (the reference output of eq 11 for the next measurement,
+:math:`y_{ref}(k+1)`) are recorded at :math:`k` and :math:`k+1` (NaN otherwise, and
+:math:`y_{ref}(0)` is NaN).  Table 2 of the paper is built from them:
 the tracking error :math:`C\hat x - y_{ref}` and the estimator error
 :math:`C\hat x - y_{true}`.
 
@@ -125,7 +127,8 @@ class _Loop:
         if self.signals is not None:
             sig = self.signals(cstate)
             log["y_hat"][k] = sig.get("y_hat", math.nan)
-            log["y_ref"][k] = sig.get("y_ref", math.nan)
+            if k + 1 < K:
+                log["y_ref"][k + 1] = sig.get("y_ref_next", math.nan)
         return float(u), (k + 1, cstate)
 
 

@@ -45,11 +45,12 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass, field
+from operator import mul, sub
 from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..exceptions import DimensionError
+from ..exceptions import DimensionError, SimulationError
 from ..ident.nlss import NLSSModel
 from ._checks import count, nlss_model, positive, real_scalar
 from .errors import ControllerDesignError, ResampledModelWarning
@@ -71,11 +72,11 @@ class ControllerState(NamedTuple):
     u : float
         :math:`u(n-1)`, the input applied over the last inner period (0 before the first step);
         passed to the estimator at the next step and the base of eq (22).
-    x_prev : ndarray (nx,)
+    x_prev : tuple of float (nx)
         :math:`\hat x(n-1)` (unused before the first step).
     y_prev : float
         :math:`y(n-1)` as used in :math:`\bar x` (unused before the first step).
-    z_prev : ndarray (s,)
+    z_prev : tuple of float (s)
         :math:`\zeta(y(n-1))`.
     v : float
         :math:`v(k)` latched at the first sub-step of the current outer period.
@@ -85,7 +86,7 @@ class ControllerState(NamedTuple):
     y_ref : ndarray (n_p_max,)
         :math:`y_{ref}(1|k), \dots, y_{ref}(N_{p,\max}|k)` of the current period; after sub-step
         :math:`i`, ``y_ref[i]`` is the reference for the next measurement.
-    c : ndarray (n_p_max,)
+    c : tuple of float (n_p_max)
         Reference part of :math:`\Delta u` for each sub-step of the current period.
     estimator : Any
         The estimator's own state.
@@ -93,13 +94,13 @@ class ControllerState(NamedTuple):
 
     n: int
     u: float
-    x_prev: np.ndarray
+    x_prev: tuple[float, ...]
     y_prev: float
-    z_prev: np.ndarray
+    z_prev: tuple[float, ...]
     v: float
     x_ref: np.ndarray
     y_ref: np.ndarray
-    c: np.ndarray
+    c: tuple[float, ...]
     estimator: Any
 
 
@@ -278,18 +279,25 @@ class LinearizingController:
             A_j = model.A @ A_j
             Phi[j], Gam[j] = model.C @ A_j, model.C @ B_j
         set_ = object.__setattr__
-        for name, value in (("_Mr", Mr), ("_Mz", Mz.reshape(N, N * s)), ("_kdx", kdx), ("_ky", ky), ("_kz", kz),
-                            ("_kzp", kzp), ("_Phi", Phi), ("_Gam", Gam), ("_AN", A_j), ("_BN", B_j),
-                            ("_powers", np.array(model.zeta_powers, dtype=float))):
+        for name, value in (("_Mr", Mr), ("_Mz", Mz.reshape(N, N * s)), ("_Phi", Phi), ("_Gam", Gam), ("_AN", A_j),
+                            ("_BN", B_j), ("_zp", np.array(model.zeta_powers, dtype=float))):
             value.setflags(write=False)
             set_(self, name, value)
+        # the online part runs on Python floats: for nx, s <= ~4 that beats NumPy's per-call overhead,
+        # and y ** p raises OverflowError (reported as divergence) instead of warning
+        set_(self, "_rows", tuple((tuple(kdx[i].tolist()), float(ky[i]), tuple(kz[i].tolist()), tuple(kzp[i].tolist()))
+                                  for i in range(N)))
+        set_(self, "_C", tuple(model.C.tolist()))
+        set_(self, "_powers", model.zeta_powers)
 
     def init(self) -> ControllerState:
         r"""The state before the first inner step: :math:`u(-1) = 0`, :math:`x_{ref}(0|0) = 0`, the estimator's ``init()``."""
         nx, s, N = self.model.nx, self.model.s, self.n_p_max
-        return ControllerState(n=0, u=0.0, x_prev=np.zeros(nx), y_prev=0.0, z_prev=np.zeros(s), v=0.0,
-                               x_ref=np.zeros(nx), y_ref=np.zeros(N), c=np.zeros(N),
-                               estimator=self.estimator.init())
+        x_ref, y_ref = np.zeros(nx), np.zeros(N)
+        x_ref.setflags(write=False)
+        y_ref.setflags(write=False)
+        return ControllerState(n=0, u=0.0, x_prev=(0.0,) * nx, y_prev=0.0, z_prev=(0.0,) * s, v=0.0,
+                               x_ref=x_ref, y_ref=y_ref, c=(0.0,) * N, estimator=self.estimator.init())
 
     def step(self, state: ControllerState, y_measured: float, v: float) -> tuple[float, ControllerState]:
         r"""One inner step: estimate the state from :math:`y(n)`, return :math:`u(n)` and the next state.
@@ -318,6 +326,9 @@ class LinearizingController:
             ``y_measured`` or ``v`` not a real scalar, or NaN/inf (the message gives the inner
             step, outer period and sub-step); the estimator returned a state of the wrong shape
             or a non-finite one.
+        SimulationError
+            The closed loop diverged (:math:`\zeta(y)` or :math:`u` overflows), e.g. for a too small
+            :math:`R_\Delta` with a non-minimum-phase sampled model at short horizons.
         """
         n = state.n
         N = self.n_p_max
@@ -325,32 +336,43 @@ class LinearizingController:
         y_m = real_scalar(y_measured, "y_measured")
         v = real_scalar(v, "v")
         if not (math.isfinite(y_m) and math.isfinite(v)):
-            which = "y_measured" if not math.isfinite(y_m) else "v"
-            raise DimensionError(f"{which}: got {y_m if which == 'y_measured' else v} at inner step {n} "
-                                 f"(outer period {n // N}, sub-step {i}); the controller needs finite values "
-                                 f"(drop or repair the sample before calling step)")
+            which, value = ("y_measured", y_m) if not math.isfinite(y_m) else ("v", v)
+            raise DimensionError(f"{which}: got {value} at inner step {n} (outer period {n // N}, sub-step {i}); "
+                                 f"the controller needs finite values (drop or repair the sample before calling step)")
         x_hat, est = self.estimator.step(state.estimator, y_m, state.u)
-        x_hat = np.asarray(x_hat, dtype=float)
-        if x_hat.shape != self._kdx.shape[1:]:
-            raise DimensionError(f"estimator: step returned a state of shape {x_hat.shape} at inner step {n}; "
-                                 f"expected ({self.model.nx},) for ctrl.model")
-        y = y_m if self.feed_measured_output else float(self.model.C @ x_hat)
-        z = y ** self._powers
+        x_arr = np.asarray(x_hat, dtype=float)
+        if x_arr.shape != (len(self._C),):
+            raise DimensionError(f"estimator: step returned a state of shape {x_arr.shape} at inner step {n}; "
+                                 f"expected ({len(self._C)},) for ctrl.model")
+        x = tuple(x_arr.tolist())
+        if not all(map(math.isfinite, x)):
+            raise DimensionError(f"estimator: step returned a non-finite state {x} at inner step {n} "
+                                 f"(outer period {n // N}, sub-step {i}); check the estimator's tuning and data")
+        y = y_m if self.feed_measured_output else sum(map(mul, self._C, x))
+        try:
+            z = tuple([y ** p for p in self._powers])
+        except OverflowError:
+            raise SimulationError(f"the closed loop diverged: |y| = {abs(y):.3g} at inner step {n} makes zeta(y) "
+                                  f"overflow; increase R_delta or min_horizon (Floren et al. §3.1)") from None
         if i == 0:
-            v_k = v
-            x_ref0 = state.x_ref
-            y_ref = self._Phi @ x_ref0 + self._Gam * v_k
-            x_ref = self._AN @ x_ref0 + self._BN * v_k
-            c = self._Mr @ y_ref + self._Mz @ (y_ref[:, None] ** self._powers).ravel()
+            v_k, x_ref, y_ref, c = v, *self._period(state.x_ref, v)
         else:
             v_k, x_ref, y_ref, c = state.v, state.x_ref, state.y_ref, state.c
-        if n == 0:
-            du = c[0] - self._ky[0] * y + (self._kz[0] + self._kzp[0]) @ z
-        else:
-            du = (c[i] - self._kdx[i] @ (x_hat - state.x_prev) - self._ky[i] * y + self._kz[i] @ z
-                  + self._kzp[i] @ state.z_prev)
-        u = state.u + float(du)
+        kdx, ky, kz, kzp = self._rows[i]
+        x_prev, z_prev = (x, z) if n == 0 else (state.x_prev, state.z_prev)
+        du = (c[i] - sum(map(mul, kdx, map(sub, x, x_prev))) - ky * y + sum(map(mul, kz, z))
+              + sum(map(mul, kzp, z_prev)))
+        u = state.u + du
         if not math.isfinite(u):
-            raise DimensionError(f"estimator: the state estimate {x_hat} at inner step {n} (outer period {n // N}, "
-                                 f"sub-step {i}) gives a non-finite input; check the estimator's tuning and data")
-        return u, ControllerState(n + 1, u, x_hat, y, z, v_k, x_ref, y_ref, c, est)
+            raise SimulationError(f"the closed loop diverged: u = {u} at inner step {n} (outer period {n // N}, "
+                                  f"sub-step {i}); increase R_delta or min_horizon (Floren et al. §3.1)")
+        return u, ControllerState(n + 1, u, x, y, z, v_k, x_ref, y_ref, c, est)
+
+    def _period(self, x_ref0: np.ndarray, v: float) -> tuple[np.ndarray, np.ndarray, tuple[float, ...]]:
+        """Start of an outer period: x_ref(N|k), y_ref(1..N|k) (eq 11) and the reference parts c_i of du."""
+        y_ref = self._Phi @ x_ref0 + self._Gam * v
+        x_ref = self._AN @ x_ref0 + self._BN * v
+        c = self._Mr @ y_ref + self._Mz @ (y_ref[:, None] ** self._zp).ravel()
+        y_ref.setflags(write=False)
+        x_ref.setflags(write=False)
+        return x_ref, y_ref, tuple(c.tolist())
