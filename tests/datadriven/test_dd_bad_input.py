@@ -1,0 +1,159 @@
+"""Bad input for fblin.datadriven: each error path has a clear fblin error naming the argument."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import PlantCopy
+
+from fblin.datadriven import (
+    ControllerDesignError,
+    LinearizingController,
+    approximate_disturbance,
+    augmented_model,
+    horizon_gains,
+    optimal_increments,
+    prediction_matrices,
+    reference_trajectory,
+)
+from fblin.exceptions import DimensionError, FblinError, SimulationError
+from fblin.ident import NLSSModel
+
+
+def make(model=None, **kw):
+    model = NLSSModel.floren_table_b3() if model is None else model
+    opts = dict(t_out=0.01, t_in=0.001, Q=1e12, R_delta=1.0, estimator=PlantCopy(model))
+    opts.update(kw)
+    return LinearizingController(model, **opts)
+
+
+def test_error_classes():
+    assert issubclass(ControllerDesignError, FblinError) and issubclass(ControllerDesignError, ValueError)
+
+
+@pytest.mark.parametrize("t_out,t_in,match", [
+    (0.0105, 0.001, r"integer multiple.*ratio 10.5"),
+    (0.001, 0.01, "integer multiple"),
+    (0.01, 0.0, "t_in"),
+    (-1.0, 0.001, "t_out"),
+    (np.inf, 0.001, "t_out"),
+])
+def test_rates(t_out, t_in, match):
+    with pytest.raises(ControllerDesignError, match=match):
+        make(t_out=t_out, t_in=t_in)
+
+
+def test_rate_ratio_tolerance():
+    """1/102.4 over 1/512 is 5 up to rounding: accepted (relative tolerance 1e-9)."""
+    assert make(t_out=0.01 * (1 + 1e-12), t_in=0.001).n_p_max == 10
+
+
+@pytest.mark.parametrize("name,value", [("Q", 0.0), ("Q", -1.0), ("Q", np.nan), ("R_delta", 0.0),
+                                        ("R_delta", -1e-3), ("R_delta", "x")])
+def test_weights_must_be_positive(name, value):
+    with pytest.raises(ControllerDesignError, match=name):
+        make(**{name: value})
+
+
+@pytest.mark.parametrize("value", [0, 11, -1, 2.5, True, "3"])
+def test_min_horizon_range(value):
+    with pytest.raises(ControllerDesignError, match="min_horizon"):
+        make(min_horizon=value)
+
+
+def test_unstable_linear_part():
+    m = NLSSModel(A=[[1.01, 0.0], [0.0, 0.5]], B=[1.0, 1.0], C=[1.0, 1.0], E=[[0.0], [0.0]], zeta_powers=(3,),
+                  ts=1e-3)
+    with pytest.raises(ControllerDesignError, match=r"not asymptotically stable \(spectral radius of A = 1.01"):
+        make(m)
+    marginal = NLSSModel(A=[[1.0]], B=[1.0], C=[1.0], E=[[0.0]], zeta_powers=(3,), ts=1e-3)
+    with pytest.raises(ControllerDesignError, match="eq \\(11\\) would diverge"):
+        make(marginal)
+
+
+def test_model_and_estimator_types():
+    with pytest.raises(DimensionError, match="model: expected an fblin.ident.NLSSModel"):
+        LinearizingController("b3", t_out=0.01, t_in=0.001, Q=1.0, R_delta=1.0, estimator=None)
+    with pytest.raises(ControllerDesignError, match="estimator: expected an object with init"):
+        make(estimator=object())
+
+
+def test_nan_measurement_reports_the_step():
+    ctrl = make()
+    state = ctrl.init()
+    for _ in range(13):
+        _, state = ctrl.step(state, 0.0, 0.1)
+    with pytest.raises(DimensionError, match=r"y_measured: got nan at inner step 13 \(outer period 1, sub-step 3\)"):
+        ctrl.step(state, np.nan, 0.1)
+    with pytest.raises(DimensionError, match=r"v: got inf at inner step 13"):
+        ctrl.step(state, 0.0, np.inf)
+
+
+@pytest.mark.parametrize("y", [[1.0, 2.0], np.zeros((1, 2)), "a", None])
+def test_measurement_shape(y):
+    ctrl = make()
+    with pytest.raises(DimensionError, match="y_measured"):
+        ctrl.step(ctrl.init(), y, 0.1)
+
+
+def test_bad_estimator_output():
+    class Wrong:
+        def __init__(self, x):
+            self.x = x
+
+        def init(self):
+            return None
+
+        def step(self, s, y, u):
+            return self.x, None
+
+    ctrl = make(estimator=Wrong(np.zeros(3)))
+    with pytest.raises(DimensionError, match=r"shape \(3,\) at inner step 0; expected \(2,\)"):
+        ctrl.step(ctrl.init(), 0.0, 0.1)
+    ctrl = make(estimator=Wrong(np.array([np.nan, 0.0])))
+    with pytest.raises(DimensionError, match="non-finite state"):
+        ctrl.step(ctrl.init(), 0.0, 0.1)
+
+
+def test_divergence_is_reported_not_warned():
+    """A destabilising tuning (R_delta -> 0 with the non-minimum-phase Table B.3 model) -> SimulationError."""
+    m = NLSSModel.floren_table_b3()
+    lin = NLSSModel(A=m.A, B=m.B, C=m.C, E=np.zeros((2, 2)), zeta_powers=(2, 3), ts=m.ts)
+    ctrl = make(lin, R_delta=1e-6, estimator=PlantCopy(lin))
+    state, x = ctrl.init(), np.zeros(2)
+    with pytest.raises(SimulationError, match="closed loop diverged"):
+        for n in range(5000):
+            u, state = ctrl.step(state, lin.C @ x, 0.1 * np.sin(0.05 * n))
+            x = lin.A @ x + lin.B * u
+
+
+def test_building_block_errors():
+    m = NLSSModel.floren_table_b3()
+    aug = augmented_model(m)
+    with pytest.raises(DimensionError, match="model"):
+        augmented_model(aug)
+    with pytest.raises(DimensionError, match="aug"):
+        prediction_matrices(m, 3)
+    with pytest.raises(DimensionError, match="horizon"):
+        prediction_matrices(aug, 0)
+    pm = prediction_matrices(aug, 3)
+    with pytest.raises(ControllerDesignError, match="Q"):
+        horizon_gains(pm, Q=0.0, R_delta=1.0)
+    with pytest.raises(ControllerDesignError, match="R_delta"):
+        optimal_increments(pm, np.zeros(3), np.zeros(6), np.zeros(3), Q=1.0, R_delta=-1.0)
+    with pytest.raises(DimensionError, match="x_bar"):
+        optimal_increments(pm, np.zeros(2), np.zeros(6), np.zeros(3), Q=1.0, R_delta=1.0)
+    with pytest.raises(DimensionError, match="dG"):
+        optimal_increments(pm, np.zeros(3), np.zeros(3), np.zeros(3), Q=1.0, R_delta=1.0)
+    with pytest.raises(DimensionError, match="y_ref"):
+        horizon_gains(pm, Q=1.0, R_delta=1.0).increment(np.zeros(3), np.zeros(6), np.zeros(4))
+    with pytest.raises(DimensionError, match="pm"):
+        optimal_increments(aug, np.zeros(3), np.zeros(6), np.zeros(3), Q=1.0, R_delta=1.0)
+    with pytest.raises(DimensionError, match="y_ref"):
+        approximate_disturbance(m, 0.0, 0.0, [])
+    with pytest.raises(DimensionError, match="x_ref0"):
+        reference_trajectory(m, np.zeros(3), 0.1, 5)
+    with pytest.raises(DimensionError, match="v: the outer-loop input must be finite"):
+        reference_trajectory(m, np.zeros(2), np.nan, 5)
+    with pytest.raises(DimensionError, match="n"):
+        reference_trajectory(m, np.zeros(2), 0.1, 0)
