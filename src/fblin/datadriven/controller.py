@@ -278,9 +278,12 @@ class LinearizingController:
             B_j = model.A @ B_j + model.B
             A_j = model.A @ A_j
             Phi[j], Gam[j] = model.C @ A_j, model.C @ B_j
+        # one period in two products: [y_ref; x_ref(N)] = G [x_ref0; v], and
+        # c = M [y_ref(1), zeta(y_ref(1)), ..., y_ref(N), zeta(y_ref(N))] (columns interleaved per instant)
+        G = np.block([[Phi, Gam[:, None]], [A_j, B_j[:, None]]])
+        M = np.concatenate([Mr[:, :, None], Mz], axis=2).reshape(N, N * (1 + s))
         set_ = object.__setattr__
-        for name, value in (("_Mr", Mr), ("_Mz", Mz.reshape(N, N * s)), ("_Phi", Phi), ("_Gam", Gam), ("_AN", A_j),
-                            ("_BN", B_j), ("_zp", np.array(model.zeta_powers, dtype=float))):
+        for name, value in (("_G", G), ("_M", M), ("_zp1", np.array((1,) + model.zeta_powers, dtype=float))):
             value.setflags(write=False)
             set_(self, name, value)
         # the online part runs on Python floats: for nx, s <= ~4 that beats NumPy's per-call overhead,
@@ -370,9 +373,8 @@ class LinearizingController:
 
     def _period(self, x_ref0: np.ndarray, v: float) -> tuple[np.ndarray, np.ndarray, tuple[float, ...]]:
         """Start of an outer period: x_ref(N|k), y_ref(1..N|k) (eq 11) and the reference parts c_i of du."""
-        y_ref = self._Phi @ x_ref0 + self._Gam * v
-        x_ref = self._AN @ x_ref0 + self._BN * v
-        c = self._Mr @ y_ref + self._Mz @ (y_ref[:, None] ** self._zp).ravel()
-        y_ref.setflags(write=False)
-        x_ref.setflags(write=False)
-        return x_ref, y_ref, tuple(c.tolist())
+        N = self.n_p_max
+        out = self._G @ np.concatenate((x_ref0, (v,)))
+        out.setflags(write=False)
+        c = self._M @ (out[:N, None] ** self._zp1).ravel()
+        return out[N:], out[:N], tuple(c.tolist())
