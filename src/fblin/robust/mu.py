@@ -32,7 +32,7 @@ commuting matrices", IEEE TAC 35(2), 229-230, 1990.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,6 +63,14 @@ class MuBound:
 
     bound: NDArray[np.float64]
     scaling: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        for name in ("bound", "scaling"):
+            value = np.array(getattr(self, name), dtype=float)
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+        if self.bound.shape != self.scaling.shape:
+            raise DimensionError(f"scaling: expected the shape of bound {self.bound.shape}, got {self.scaling.shape}.")
 
 
 def max_singular_value(A: ArrayLike) -> NDArray[np.float64]:
@@ -144,6 +152,47 @@ def _bracket(m12: NDArray, m21: NDArray, f0: NDArray, k: int) -> tuple[NDArray, 
     return lo, hi
 
 
+def _scaled_sigma(m: NDArray, r1: int, c1: int) -> Callable[[NDArray], NDArray]:
+    r""":math:`x \mapsto \bar\sigma(D_L M D_R^{-1})` with :math:`d = e^x`, any block sizes."""
+    upper = np.zeros_like(m)  # D_L M D_R^{-1} = diagonal part + d * upper + lower / d
+    upper[..., :r1, c1:] = m[..., :r1, c1:]
+    lower = np.zeros_like(m)
+    lower[..., r1:, :c1] = m[..., r1:, :c1]
+    diagonal = m - upper - lower
+
+
+    def sigma(x: NDArray) -> NDArray:
+        d = np.exp(x)[..., None, None]
+        return max_singular_value(diagonal + upper * d + lower / d)
+
+    return sigma
+
+
+def _scaled_sigma_two_columns(m: NDArray, r1: int) -> Callable[[NDArray], NDArray]:
+    r"""The same for two one-column blocks, from the 2x2 Gram matrix in closed form.
+
+    With columns :math:`(M_{11}; M_{21}/d)` and :math:`(d M_{12}; M_{22})`:
+    :math:`g_{00} = \|M_{11}\|^2 + \|M_{21}\|^2/d^2`, :math:`g_{11} = d^2\|M_{12}\|^2 + \|M_{22}\|^2`,
+    :math:`g_{01} = d\,M_{11}^H M_{12} + M_{21}^H M_{22}/d`, and
+    :math:`\bar\sigma^2 = \tfrac12(g_{00} + g_{11}) + \sqrt{\tfrac14(g_{00} - g_{11})^2 + |g_{01}|^2}`.
+    """
+    top, bottom = m[..., :r1, :], m[..., r1:, :]
+    a = np.sum(np.abs(top[..., 0]) ** 2, axis=-1)
+    c = np.sum(np.abs(top[..., 1]) ** 2, axis=-1)
+    b = np.sum(np.abs(bottom[..., 0]) ** 2, axis=-1)
+    e = np.sum(np.abs(bottom[..., 1]) ** 2, axis=-1)
+    p = np.sum(np.conj(top[..., 0]) * top[..., 1], axis=-1)
+    q = np.sum(np.conj(bottom[..., 0]) * bottom[..., 1], axis=-1)
+
+    def sigma(x: NDArray) -> NDArray:
+        d2 = np.exp(2.0 * x)
+        g00, g11 = a + b / d2, c * d2 + e
+        g01 = np.abs(p * d2 + q) / np.sqrt(d2)
+        return np.sqrt(0.5 * (g00 + g11) + np.hypot(0.5 * (g00 - g11), g01))
+
+    return sigma
+
+
 def mu_upper_bound(
     M: ArrayLike, blocks: Sequence[tuple[int, int]] | None = None, *, xtol: float = 1e-10
 ) -> MuBound:
@@ -180,7 +229,8 @@ def mu_upper_bound(
 
        \bar\mu(M) = \inf_{d>0} \bar\sigma\begin{pmatrix} M_{11} & d M_{12} \\ M_{21}/d & M_{22}\end{pmatrix},
 
-    convex in :math:`\log d`; solved by vectorised golden-section search.  For two full complex blocks
+    convex in :math:`\log d`; solved by vectorised golden-section search
+    (the bracket ends included, so a minimiser at a clipped end is found).  For two full complex blocks
     the bound is exact, :math:`\bar\mu = \mu` (Packard & Doyle 1993).
 
     References
@@ -219,33 +269,24 @@ def mu_upper_bound(
     f0 = frob(m11) + frob(m22) + np.sqrt(n12 * n21)
     lo, hi = _bracket(n12, n21, f0, min(p, q))
 
-    upper = np.zeros_like(m)  # D_L M D_R^{-1} = diagonal part + d * upper + lower / d
-    upper[..., :r1, c1:] = m12
-    lower = np.zeros_like(m)
-    lower[..., r1:, :c1] = m21
-    diagonal = m - upper - lower
+    sigma = _scaled_sigma_two_columns(m, r1) if q == 2 and c1 == 1 else _scaled_sigma(m, r1, c1)
 
-    def sigma(x: NDArray) -> NDArray:
-        d = np.exp(x)[..., None, None]
-        return max_singular_value(diagonal + upper * d + lower / d)
-
-    width = float(np.max(hi - lo)) if lo.size else 0.0
-    iterations = int(np.ceil(np.log(max(width, xtol) / xtol) / -np.log(_GOLDEN)))
+    # Golden-section search on each bracket (all frequencies at once); the bracket ends stay candidates,
+    # so a minimiser at a clipped end (block-triangular M) is returned there.
+    iterations = int(np.ceil(np.log(max(float(np.max(hi - lo, initial=0.0)), xtol) / xtol) / -np.log(_GOLDEN)))
     a, b = lo, hi
     x1, x2 = b - _GOLDEN * (b - a), a + _GOLDEN * (b - a)
     f1, f2 = sigma(x1), sigma(x2)
     for _ in range(iterations):
-        left = f1 <= f2  # minimiser in [a, x2]: keep x1 as the new upper interior point
-        a = np.where(left, a, x1)
-        b = np.where(left, x2, b)
+        left = f1 <= f2  # minimiser in [a, x2]: x1 becomes the new upper interior point
+        a, b = np.where(left, a, x1), np.where(left, x2, b)
         x_new = np.where(left, b - _GOLDEN * (b - a), a + _GOLDEN * (b - a))
         f_new = sigma(x_new)
         x1, x2 = np.where(left, x_new, x2), np.where(left, x1, x_new)
         f1, f2 = np.where(left, f_new, f2), np.where(left, f1, f_new)
-    # Also the bracket ends: at a clipped end (minimiser outside) golden section converges there anyway.
     candidates = np.stack([x1, x2, lo, hi])
     values = np.stack([f1, f2, sigma(lo), sigma(hi)])
-    best = np.argmin(values, axis=0)
-    bound = np.take_along_axis(values, best[None], axis=0)[0]
-    x_best = np.take_along_axis(candidates, best[None], axis=0)[0]
+    best = np.argmin(values, axis=0)[None]
+    bound = np.take_along_axis(values, best, axis=0)[0]
+    x_best = np.take_along_axis(candidates, best, axis=0)[0]
     return MuBound(bound=bound, scaling=np.exp(x_best))
