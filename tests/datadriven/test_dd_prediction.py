@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import random_model
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from fblin.datadriven import (
     approximate_disturbance,
@@ -157,3 +159,20 @@ def test_optimum_is_a_minimum_of_cost18(rng):
 
     dU = optimal_increments(pm, xb, dG, y_ref, Q=Q, R_delta=R)
     assert all(cost(dU) < cost(dU + 1e-3 * rng.standard_normal(6)) for _ in range(20))
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2 ** 32 - 1), nx=st.integers(1, 5), s=st.integers(1, 3), Np=st.integers(1, 15))
+def test_property_precomputed_gains_equal_least_squares(seed, nx, s, Np):
+    """Property: HorizonGains.increment (the offline first row of eq 21) = first entry of the lstsq solve."""
+    rng = np.random.default_rng(seed)
+    m = random_model(rng, nx, s)
+    pm = prediction_matrices(augmented_model(m), Np)
+    Q, R = 10.0 ** rng.uniform(-1, 3), 10.0 ** rng.uniform(-2, 1)
+    xb, y_ref = rng.standard_normal(nx + 1), rng.standard_normal(Np)
+    dG = approximate_disturbance(m, 0.3 * rng.standard_normal(), 0.3 * rng.standard_normal(), y_ref)
+    dU_ls, cond = _lstsq_increments(pm, xb, dG, y_ref, Q, R)
+    tol = 1e-13 * cond ** 2   # as in the parametrised test
+    assume(tol <= 1e-6)       # else too ill-conditioned for a meaningful comparison (rare for these ranges)
+    g = horizon_gains(pm, Q=Q, R_delta=R)
+    assert g.increment(xb, dG, y_ref) == pytest.approx(dU_ls[0], rel=tol, abs=tol * np.max(np.abs(dU_ls)))
