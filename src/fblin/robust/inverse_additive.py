@@ -302,13 +302,13 @@ def inverse_additive_uncertainty(
     w = check_frequencies(omega)
     if isinstance(n_random, bool) or not isinstance(n_random, (int, np.integer)) or n_random < 0:
         raise DimensionError(f"n_random: expected an integer >= 0, got {n_random!r}")
-    n = uncertain.system.n
+    n = uncertain.model.n
     pts = _points(x_op, n)
     res = residual_dynamics(uncertain)
     rng = np.random.default_rng(seed)
     samples, vertex = _box_samples(uncertain, int(n_random), rng)
     s = len(samples)
-    phi = NumericFunction(res.phi, uncertain.system.states, params=uncertain.nominal_values)
+    phi = NumericFunction(res.phi, uncertain.model.states, params=uncertain.nominal_values)
     z_op = np.atleast_2d(phi(pts)).reshape(len(pts), n)
     z_rows = np.repeat(z_op, s, axis=0)
     d_rows = np.tile(samples, (len(pts), 1))

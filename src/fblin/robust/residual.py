@@ -132,7 +132,7 @@ def residual_dynamics(uncertain: UncertainSystem, *, v: str = "v") -> ResidualDy
     """
     if not isinstance(uncertain, UncertainSystem):
         raise TypeError(f"uncertain: expected an UncertainSystem, got {type(uncertain).__name__}")
-    system = uncertain.system
+    system = uncertain.model
     n, states = system.n, system.states
     nf = normal_form(system)
     if nf.inverse is None:

@@ -69,6 +69,15 @@ def _finite(value: Any, where: str) -> float:
     return out
 
 
+def _exact(value: float) -> sp.Expr:
+    """A parameter value as an exact number (0.1 -> 1/10), so that structure tests stay exact."""
+    return sp.Integer(int(value)) if float(value).is_integer() else sp.Rational(repr(float(value)))
+
+
+def _values(point: Mapping[sp.Symbol, sp.Expr]) -> str:
+    return "{" + ", ".join(f"{s.name}={float(v):g}" for s, v in point.items()) + "}"
+
+
 def _by_name(mapping: Mapping[Any, Any], known: Mapping[str, sp.Symbol], where: str) -> dict[sp.Symbol, Any]:
     if not isinstance(mapping, Mapping):
         raise DimensionError(f"{where}: expected a mapping parameter name -> value, got {type(mapping).__name__}")
@@ -107,6 +116,9 @@ class UncertainSystem:
         The half-widths :math:`r_i` of the box :math:`|\delta_i| \le r_i`.
     nominal_values : dict
         Every parameter symbol of the system -> its nominal value.
+    model : AffineSystem
+        The system with the *certain* parameters replaced by their (exact) values; the uncertain
+        ones stay symbolic, with their nominal values in ``model.params``.
     delta_f, delta_g : sympy.ImmutableMatrix
         :math:`\Delta f` and :math:`\Delta g` in the states, the (symbolic) nominal
         parameters and the deviations.
@@ -127,6 +139,9 @@ class UncertainSystem:
 
     Notes
     -----
+    The relative degree and the span conditions are tested at the nominal values (generically in
+    the states and deviations); the symbolic results keep the nominal values of the uncertain
+    parameters as symbols, so the relative degree must also be :math:`n` for nearby values.
     Theorem 1 of the paper looks only at :math:`L_{g+\Delta g} L_f^k h`; in Case II the drift
     of the true system is :math:`f + \Delta f`, so its relative degree is checked as well
     (generically in the deviations).  Eq 23 prints :math:`g = (0, -m)^T`; the bundled model
@@ -155,6 +170,7 @@ class UncertainSystem:
     deviations: tuple[sp.Symbol, ...] = field(init=False)
     radius: tuple[float, ...] = field(init=False)
     nominal_values: dict[sp.Symbol, float] = field(init=False)
+    model: AffineSystem = field(init=False)
     delta_f: sp.ImmutableMatrix = field(init=False)
     delta_g: sp.ImmutableMatrix = field(init=False)
     case: str = field(init=False)
@@ -198,47 +214,61 @@ class UncertainSystem:
         clash = {d.name for d in deltas} & ({s.name for s in system.states} | set(known))
         if clash:
             raise DimensionError(f"system: names {sorted(clash)} clash with the deviation symbols delta_<parameter>")
+        certain = {s: _exact(v) for s, v in values.items() if s not in tol}
+        model = AffineSystem(system.states, system.f.xreplace(certain), system.g.xreplace(certain),
+                             system.h.xreplace(certain), inputs=system.inputs,
+                             params={s: values[s] for s in params}, name=system.name)
         shift = {s: s + d for s, d in zip(params, deltas)}
-        df = sp.ImmutableMatrix([tidy(e.xreplace(shift) - e) for e in system.f])
-        dg = sp.ImmutableMatrix([tidy(e.xreplace(shift) - e) for e in system.g])
+        df = sp.ImmutableMatrix([tidy(e.xreplace(shift) - e) for e in model.f])
+        dg = sp.ImmutableMatrix([tidy(e.xreplace(shift) - e) for e in model.g])
         object.__setattr__(self, "parameters", params)
         object.__setattr__(self, "deviations", deltas)
         object.__setattr__(self, "radius", tuple(radius))
         object.__setattr__(self, "nominal_values", values)
+        object.__setattr__(self, "model", model)
         object.__setattr__(self, "delta_f", df)
         object.__setattr__(self, "delta_g", dg)
         object.__setattr__(self, "case", self._structure())
 
     def _structure(self) -> str:
-        """Check r = n and Theorem 1; return the case."""
-        system = self.system
-        r = relative_degree(system)
-        if r != system.n:
+        """Check r = n and Theorem 1 at the nominal values, and that the symbolic results are valid; return the case."""
+        model, n = self.model, self.model.n
+        at_nominal = {s: _exact(self.nominal_values[s]) for s in self.parameters}
+        nominal = AffineSystem(model.states, model.f.xreplace(at_nominal), model.g.xreplace(at_nominal), model.h,
+                               inputs=model.inputs)
+        r = relative_degree(nominal)
+        if r != n:
             raise RelativeDegreeError(
-                f"system: the nominal relative degree is r = {r} < n = {system.n}; robust feedback linearisation "
+                f"system: the nominal relative degree is r = {r} < n = {n}; robust feedback linearisation "
                 "(Mihaly et al., Theorem 1) needs full relative degree r = n (no zero dynamics)"
             )
-        g = sp.Matrix(system.g)
-        if generic_rank(sp.Matrix.hstack(g, self.delta_g)) > 1:
+        g = sp.Matrix(nominal.g)
+        dg, df = self.delta_g.xreplace(at_nominal), self.delta_f.xreplace(at_nominal)
+        if generic_rank(sp.Matrix.hstack(g, dg)) > 1:
             raise UncertaintyStructureError(
-                f"tolerance: Delta g = {list(self.delta_g)} is not in span{{g}} with g = {list(system.g)}, so "
-                "Theorem 1 (Mihaly et al.) does not apply: the uncertain input field changes the relative degree "
-                "structure; only parameters that scale g may be uncertain in g"
+                f"tolerance: Delta g = {list(dg)} is not in span{{g}} with g = {list(g)}, so Theorem 1 "
+                "(Mihaly et al.) does not apply: the uncertain input field changes the structure of the relative "
+                "degree; only parameters that scale g may be uncertain in g"
             )
-        if generic_rank(sp.Matrix.hstack(g, self.delta_f)) <= 1:
-            return "I"
-        r_true = relative_degree(self.perturbed)
-        if r_true != system.n:
+        case = "I" if generic_rank(sp.Matrix.hstack(g, df)) <= 1 else "II"
+        if relative_degree(model) != n:
             raise UncertaintyStructureError(
-                f"tolerance: with Delta f = {list(self.delta_f)} the true system has relative degree {r_true} "
-                f"< n = {system.n} for generic deviations, so the nominal law does not linearise it (Case II fails)"
+                f"system: the relative degree is n = {n} at the nominal values {_values(at_nominal)} but not for "
+                "nearby values of the uncertain parameters, so no parameter box keeps it"
             )
-        return "II"
+        if case == "II":
+            r_true = relative_degree(self.perturbed)
+            if r_true != n:
+                raise UncertaintyStructureError(
+                    f"tolerance: with Delta f = {list(df)} the true system has relative degree {r_true} < n = {n} "
+                    "for generic deviations, so the nominal law does not linearise it (Case II fails)"
+                )
+        return case
 
     @property
     def perturbed(self) -> AffineSystem:
         r"""The true system :math:`(f + \Delta f, g + \Delta g, h)` in the nominal parameters and deviations."""
-        s = self.system
+        s = self.model
         return AffineSystem(s.states, s.f + self.delta_f, s.g + self.delta_g, s.h, inputs=s.inputs,
                             params=s.params, name=s.name)
 
