@@ -100,6 +100,7 @@ class NLSSFunctions:
     powers: np.ndarray = field(init=False, repr=False)
     _At: np.ndarray = field(init=False, repr=False)
     _exps: np.ndarray = field(init=False, repr=False)
+    _exps1: np.ndarray = field(init=False, repr=False)
     _H: np.ndarray = field(init=False, repr=False)
     _G: np.ndarray = field(init=False, repr=False)
 
@@ -133,7 +134,8 @@ class NLSSFunctions:
             for j in range(1, p + 1):
                 G[p - j, j - 1] += comb(p, j) * self.E[:, l]
         set_(self, "_At", self.A.T.copy())
-        set_(self, "_exps", np.arange(pmax + 1))
+        set_(self, "_exps", np.arange(pmax + 1.0))                 # float exponents: the faster ufunc loop
+        set_(self, "_exps1", self._exps[1:].copy())
         set_(self, "_H", H)
         set_(self, "_G", G.reshape(pmax, pmax * n))
 
@@ -174,6 +176,6 @@ class NLSSFunctions:
         y0_powers = y0 ** self._exps                                     # y0^0 .. y0^pmax
         pmax = self._G.shape[0]
         coeff = (y0_powers[:pmax] @ self._G).reshape(pmax, -1)          # rows c_1 .. c_pmax
-        d_powers = (offsets @ self.C)[:, None] ** self._exps[1:]         # d^1 .. d^pmax
+        d_powers = (offsets @ self.C)[:, None] ** self._exps1            # d^1 .. d^pmax
         f0 = self.A @ x + u * self.B + y0_powers @ self._H
         return f0, offsets @ self._At + d_powers @ coeff

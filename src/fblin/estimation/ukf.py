@@ -260,6 +260,7 @@ class UKF:
     _xi: np.ndarray = field(init=False, repr=False)
     _wm: np.ndarray = field(init=False, repr=False)
     _wc: np.ndarray = field(init=False, repr=False)
+    _wc_col: np.ndarray = field(init=False, repr=False)
     _sqrt_r: float = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -315,6 +316,7 @@ class UKF:
         set_(self, "_xi", _readonly(xi))
         set_(self, "_wm", _readonly(wm))
         set_(self, "_wc", _readonly(wc))
+        set_(self, "_wc_col", _readonly(wc[:, None].copy()))
 
     @property
     def nx(self) -> int:
@@ -379,7 +381,7 @@ class UKF:
         offsets = self._xi @ self._sqrt(P, k).T
         f0, D = self.functions.process_deviations(x, offsets, u)
         delta, Dc = _centred(D, self._wm)
-        return f0 + delta, Dc.T @ (self._wc[:, None] * Dc) + self.Q
+        return f0 + delta, Dc.T @ (self._wc_col * Dc) + self.Q
 
     def _update(self, x: np.ndarray, P: np.ndarray, y: float, k: int) -> tuple[np.ndarray, UKFState]:
         S = self._sqrt(P, k)
