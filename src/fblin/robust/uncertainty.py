@@ -134,8 +134,8 @@ class UncertainSystem:
     RelativeDegreeError
         The nominal relative degree is not full (:math:`r \ne n`).
     UncertaintyStructureError
-        :math:`\Delta g \notin \operatorname{span}\{g\}` (Theorem 1 does not apply), or in
-        Case II the perturbed system loses the full relative degree.
+        :math:`\Delta g \notin \operatorname{span}\{g\}` (Theorem 1 does not apply), or the full
+        relative degree holds at the nominal values only, not for nearby values.
 
     Notes
     -----
@@ -143,8 +143,9 @@ class UncertainSystem:
     the states and deviations); the symbolic results keep the nominal values of the uncertain
     parameters as symbols, so the relative degree must also be :math:`n` for nearby values.
     Theorem 1 of the paper looks only at :math:`L_{g+\Delta g} L_f^k h`; in Case II the drift
-    of the true system is :math:`f + \Delta f`, so its relative degree is checked as well
-    (generically in the deviations).  Eq 23 prints :math:`g = (0, -m)^T`; the bundled model
+    of the true system is :math:`f + \Delta f`, which that generic check covers as well.  A box
+    that *reaches* a parameter value where the true relative degree drops (e.g. :math:`m = 0`) is
+    not detected here; :func:`inverse_additive_uncertainty` refuses a sample with zero input gain.  Eq 23 prints :math:`g = (0, -m)^T`; the bundled model
     follows eqs 22/25 (:math:`+m`), so here :math:`\Delta g = (0, \delta_m)^T`.
 
     References
@@ -251,18 +252,12 @@ class UncertainSystem:
                 "degree; only parameters that scale g may be uncertain in g"
             )
         case = "I" if generic_rank(sp.Matrix.hstack(g, df)) <= 1 else "II"
+        # The true system is the model at theta_n + delta: its generic relative degree is the model's.
         if relative_degree(model) != n:
             raise UncertaintyStructureError(
                 f"system: the relative degree is n = {n} at the nominal values {_values(at_nominal)} but not for "
-                "nearby values of the uncertain parameters, so no parameter box keeps it"
+                "nearby values of the uncertain parameters, so the nominal law does not linearise the true system"
             )
-        if case == "II":
-            r_true = relative_degree(self.perturbed)
-            if r_true != n:
-                raise UncertaintyStructureError(
-                    f"tolerance: with Delta f = {list(df)} the true system has relative degree {r_true} < n = {n} "
-                    "for generic deviations, so the nominal law does not linearise it (Case II fails)"
-                )
         return case
 
     @property
