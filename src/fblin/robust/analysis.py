@@ -367,20 +367,42 @@ class _Weights:
     def systems(self) -> tuple[Rational, ...]:
         return (self.W,) + tuple(weight for _, weight in self.performance)
 
+    def responses(self, s: NDArray[np.complex128]) -> "_Responses":
+        gn, w = s ** (-self.n), self.W(s)
+        return _Responses(gn, w, w * gn, tuple((name, weight(s)) for name, weight in self.performance))
+
     def plant(self, s: NDArray[np.complex128]) -> NDArray[np.complex128]:
-        gn = s ** (-self.n)
-        wgn = self.W(s) * gn
-        rows = [[-wgn, np.zeros_like(s), wgn]]
-        for name, weight in self.performance:
-            f = weight(s)
-            if name == "WS":
-                rows.append([f * gn, f, -f * gn])
-            elif name == "WKS":
-                rows.append([np.zeros_like(s), np.zeros_like(s), f])
-            else:
-                rows.append([-f * gn, np.zeros_like(s), f * gn])
-        rows.append([gn, np.ones_like(s), -gn])
+        r = self.responses(s)
+        zero, one = np.zeros_like(s), np.ones_like(s)
+        rows = [[-r.wgn, zero, r.wgn]]
+        for name, f in r.performance:
+            rows.append({"WS": [f * r.gn, f, -f * r.gn], "WKS": [zero, zero, f], "WT": [-f * r.gn, zero, f * r.gn]}[name])
+        rows.append([r.gn, one, -r.gn])
         return np.moveaxis(np.array(rows), (0, 1), (1, 2))
+
+
+@dataclass(frozen=True)
+class _Responses:
+    """Frequency responses of the fixed blocks on a grid: G_n, W, W G_n and the performance weights."""
+
+    gn: NDArray[np.complex128]
+    w: NDArray[np.complex128]
+    wgn: NDArray[np.complex128]
+    performance: tuple[tuple[str, NDArray[np.complex128]], ...]
+
+    def closed_loop(self, k: NDArray[np.complex128]) -> NDArray[np.complex128]:
+        r"""LLFT(P, K) from the sensitivities, :math:`S = 1/(1 + K G_n)` and :math:`T = K G_n S`.
+
+        Algebraically the LLFT of :func:`augmented_plant`; evaluated this way because
+        :math:`P_{11} + P_{12} K (1 - P_{22} K)^{-1} P_{21}` cancels catastrophically where the loop gain is
+        large (e.g. :math:`-W G_n + W G_n T = -W G_n S` loses :math:`\log_{10}|K G_n|` digits at low frequency).
+        """
+        S = 1.0 / (1.0 + k * self.gn)
+        gs, T = self.gn * S, k * self.gn * S
+        rows = [(-self.wgn * S, self.w * T)]
+        for name, f in self.performance:
+            rows.append({"WS": (f * gs, f * S), "WKS": (f * k * gs, f * k * S), "WT": (-f * gs, f * T)}[name])
+        return np.stack([np.stack(row, axis=-1) for row in rows], axis=1)
 
 
 def _require_hurwitz(f: Rational, name: str) -> None:
@@ -578,11 +600,11 @@ def analyze(K: TransferLike, W: TransferLike, n: int, WS: TransferLike | None, W
 
     def closed_loop(w: NDArray[np.float64]) -> NDArray[np.complex128]:
         s = 1j * w
-        return llft(weights.plant(s), k(s)[:, None, None])
+        return weights.responses(s).closed_loop(k(s))
 
     n_matrix = closed_loop(grid)
     n_z = n_matrix.shape[1] - 1
-    blocks = [(1, 1), (n_z, 1)] if n_z else None
+    blocks = [(1, 1), (n_z, 1)] if n_z else None  # no performance output: mu over the uncertainty block alone
     rs = np.abs(n_matrix[:, 0, 0])
     perf = max_singular_value(n_matrix[:, 1:, 1:]) if n_z else np.zeros(grid.size)
     if not stable:
@@ -592,9 +614,10 @@ def analyze(K: TransferLike, W: TransferLike, n: int, WS: TransferLike | None, W
                               f"{np.round(poles, 6).tolist()}); mu, rs_margin and nominal_performance are NaN")
 
     def mu_of(w: NDArray[np.float64]) -> NDArray[np.float64]:
-        return mu_upper_bound(closed_loop(w), blocks).bound
+        closed = closed_loop(w)
+        return mu_upper_bound(closed if n_z else closed[:, :1, :1], blocks).bound
 
-    mu = mu_upper_bound(n_matrix, blocks).bound
+    mu = mu_of(grid)
     mu_peak, mu_peak_omega = _refine_peak(mu_of, grid, mu)
     rs_peak, _ = _refine_peak(lambda w: np.abs(closed_loop(w)[:, 0, 0]), grid, rs)
     perf_peak = (_refine_peak(lambda w: max_singular_value(closed_loop(w)[:, 1:, 1:]), grid, perf)[0]

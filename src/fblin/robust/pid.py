@@ -50,7 +50,6 @@ from .analysis import (
     analyze,
     frequency_grid,
     is_hurwitz,
-    llft,
 )
 from .mu import RobustAnalysisError, mu_upper_bound
 
@@ -159,8 +158,8 @@ class _Objective:
 
     def set_grid(self, omega: NDArray[np.float64]) -> None:
         self.s = 1j * omega
-        self.plant = self.weights.plant(self.s)
-        n_z = self.plant.shape[1] - 2
+        self.responses = self.weights.responses(self.s)
+        n_z = len(self.weights.performance)
         self.blocks = [(1, 1), (n_z, 1)] if n_z else None
 
     def __call__(self, x: NDArray[np.float64]) -> float:
@@ -170,7 +169,9 @@ class _Objective:
         gains = PIDGains(kp, ki, kd, tf)
         if not is_hurwitz(_characteristic(Rational(*gains.transfer), self.weights.n)):
             return _PENALTY
-        closed = llft(self.plant, gains.response(self.s)[:, None, None])
+        closed = self.responses.closed_loop(gains.response(self.s))
+        if not self.blocks:
+            closed = closed[:, :1, :1]
         if not np.all(np.isfinite(closed)):
             return _PENALTY
         return float(np.max(mu_upper_bound(closed, self.blocks, xtol=1e-7).bound))  # ~1e-7 relative: ample
