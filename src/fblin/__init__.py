@@ -14,17 +14,27 @@ control/   controllers: input-output linearisation with a linear outer loop, tra
            first/zeroth order, LTI), flat and boundary-value references
 digital/   sampled-data redesign: T_r(delta), corrected feedback, digital tracking controllers
 sim/       closed-loop simulation: continuous, sampled (ZOH), multi-rate, saturation, noise
+ident/     multisines, nonlinear distortion analysis, BLA, subspace and nonlinear state-space models
+estimation/ the unscented Kalman filter for identified models
+datadriven/ the multi-rate predictive linearising controller on identified models (Floren et al.)
+plotting/  Matplotlib figures (imported lazily)
+reproduce/ one module per source paper (``fblin reproduce NAME``)
+parallel   independent runs through any concurrent.futures-style executor, with progress
 cli/       the ``fblin`` command
 """
 
 from . import control as control
+from . import datadriven as datadriven
 from . import digital as digital
+from . import estimation as estimation
 from . import ident as ident
 from . import sim as sim
 from .autodiff import CompilerError as CompilerError
 from .autodiff import TaylorLie as TaylorLie
 from .autodiff import UnsupportedFunctionError as UnsupportedFunctionError
 from .autodiff import compile_expressions as compile_expressions
+from .datadriven import ControllerDesignError as ControllerDesignError
+from .estimation import EstimationError as EstimationError
 from .exceptions import DimensionError as DimensionError
 from .exceptions import FblinError as FblinError
 from .exceptions import IdentificationError as IdentificationError

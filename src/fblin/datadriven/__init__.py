@@ -7,7 +7,8 @@ the model's linear part: a reference model generates the linear response at the 
 precomputed per horizon (eqs 12--22, :func:`augmented_model`, :func:`prediction_matrices`,
 :func:`horizon_gains`), tracks it with a shrinking horizon (Algorithm 1,
 :class:`LinearizingController`).  :class:`ClassicalLinearizingLaw` is the hand-derived
-classical law of eq (25) used for comparison in §4.4.1.
+classical law of eq (25) used for comparison in §4.4.1; :func:`run_closed_loop` runs either on a
+continuous plant behind a zero-order hold with output noise (§4.3-4.4).
 
 References
 ----------
@@ -18,6 +19,8 @@ L. Wang, *Model Predictive Control System Design and Implementation Using MATLAB
 
 from .classical import ClassicalLawState as ClassicalLawState
 from .classical import ClassicalLinearizingLaw as ClassicalLinearizingLaw
+from .closed_loop import ClosedLoopResult as ClosedLoopResult
+from .closed_loop import run_closed_loop as run_closed_loop
 from .controller import ControllerState as ControllerState
 from .controller import LinearizingController as LinearizingController
 from .errors import ControllerDesignError as ControllerDesignError
@@ -36,5 +39,5 @@ __all__ = [
     "LinearizingController", "ControllerState", "ClassicalLinearizingLaw", "ClassicalLawState",
     "ControllerDesignError", "ResampledModelWarning", "AugmentedModel", "augmented_model",
     "PredictionMatrices", "prediction_matrices", "approximate_disturbance", "optimal_increments",
-    "HorizonGains", "horizon_gains", "reference_trajectory",
+    "HorizonGains", "horizon_gains", "reference_trajectory", "run_closed_loop", "ClosedLoopResult",
 ]

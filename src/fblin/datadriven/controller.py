@@ -302,6 +302,19 @@ class LinearizingController:
         return ControllerState(n=0, u=0.0, x_prev=(0.0,) * nx, y_prev=0.0, z_prev=(0.0,) * s, v=0.0,
                                x_ref=x_ref, y_ref=y_ref, c=(0.0,) * N, estimator=self.estimator.init())
 
+    def signals(self, state: ControllerState) -> dict[str, float]:
+        r"""The filtered output of the last step and the reference for the next measurement.
+
+        After step :math:`n`: ``"y_hat"`` is :math:`y(n)` as the law used it (:math:`C\hat x(n)`,
+        or the measurement with ``feed_measured_output``) and ``"y_ref_next"`` is
+        :math:`y_{ref}(i+1|k)`, the reference output of eq 11 at instant :math:`n+1`
+        (:math:`i = n \bmod N_{p,\max}`).  Used by :func:`fblin.datadriven.run_closed_loop`
+        to log the tracking error of Table 2; NaN before the first step.
+        """
+        if state.n == 0:
+            return {"y_hat": math.nan, "y_ref_next": math.nan}
+        return {"y_hat": float(state.y_prev), "y_ref_next": float(state.y_ref[(state.n - 1) % self.n_p_max])}
+
     def step(self, state: ControllerState, y_measured: float, v: float) -> tuple[float, ControllerState]:
         r"""One inner step: estimate the state from :math:`y(n)`, return :math:`u(n)` and the next state.
 
