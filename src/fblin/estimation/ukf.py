@@ -142,7 +142,7 @@ class UKFState(NamedTuple):
 
     @property
     def nis(self) -> float | None:
-        r"""Normalised innovation squared :math:`e^2/P_{yy}` of the last step; :math:`\chi^2_1` for a consistent filter."""
+        r"""Normalised innovation squared :math:`e^2/P_{yy}` of the last step (:math:`\chi^2_1` if consistent)."""
         if self.innovation is None or self.innovation_variance is None:
             return None
         return self.innovation ** 2 / self.innovation_variance
@@ -166,9 +166,11 @@ def _variance(value: Any) -> float:
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise DimensionError(f"R: expected the measurement noise variance as a positive number, got {value!r}") from None
+        raise DimensionError(f"R: expected the measurement noise variance as a positive number, "
+                             f"got {value!r}") from None
     if arr.size != 1 or arr.ndim > 2:
-        raise DimensionError(f"R: the model has one output, so R is a scalar (or a (1, 1) array), got shape {arr.shape}")
+        raise DimensionError(f"R: the model has one output, so R is a scalar (or a (1, 1) array), "
+                             f"got shape {arr.shape}")
     r = float(arr.reshape(()))
     if not (math.isfinite(r) and r > 0):
         raise DimensionError(f"R: expected a positive finite variance, got {r!r}; a noise-free output (R = 0) "
@@ -178,12 +180,15 @@ def _variance(value: Any) -> float:
 
 def _finite(value: Any, name: str, k: int) -> float:
     if type(value) is not float:
+        if isinstance(value, (str, bytes)):
+            raise DimensionError(f"{name}: expected a real number at step k={k}, got the string {value!r}")
         try:
             arr = np.asarray(value, dtype=float)
         except (TypeError, ValueError):
             raise DimensionError(f"{name}: expected a real number at step k={k}, got {value!r}") from None
         if arr.size != 1:
-            raise DimensionError(f"{name}: expected a scalar at step k={k} (single-output model), got shape {arr.shape}")
+            raise DimensionError(f"{name}: expected a scalar at step k={k} (single-output model), "
+                                 f"got shape {arr.shape}")
         value = float(arr.reshape(()))
     if not math.isfinite(value):
         raise EstimationError(f"{name} at step k={k} is {value}: the filter needs finite data; "
@@ -359,16 +364,20 @@ class UKF:
             ``state`` not a :class:`UKFState`, a non-scalar measurement or input.
         """
         if not isinstance(state, UKFState):
-            raise DimensionError(f"state: expected the UKFState returned by init() or step(), got {type(state).__name__}")
+            raise DimensionError(f"state: expected the UKFState returned by init() or step(), "
+                                 f"got {type(state).__name__}")
         k = state.k
         y = _finite(y_measured, "y_measured", k)
-        if k > 0:
-            if u_applied is None:
-                raise DimensionError(f"u_applied: the input applied over [k-1, k) is needed to predict at step k={k}")
-            x, P = self._predict(state.x, state.P, _finite(u_applied, "u_applied", k), k)
-        else:
-            x, P = state.x, state.P
-        return self._update(x, P, y, k)
+        if k > 0 and u_applied is None:
+            raise DimensionError(f"u_applied: the input applied over [k-1, k) is needed to predict at step k={k}")
+        # a diverging filter overflows somewhere; it is reported below as an EstimationError naming k,
+        # not as NumPy warnings (which a warnings-as-errors setting would raise first)
+        with np.errstate(over="ignore", invalid="ignore"):
+            if k > 0:
+                x, P = self._predict(state.x, state.P, _finite(u_applied, "u_applied", k), k)
+            else:
+                x, P = state.x, state.P
+            return self._update(x, P, y, k)
 
     def _sqrt(self, P: np.ndarray, k: int) -> np.ndarray:
         try:
