@@ -156,3 +156,22 @@ def test_bad_input(M: np.ndarray, blocks: object, error: type, match: str) -> No
 def test_bad_tolerance() -> None:
     with pytest.raises(RobustAnalysisError, match="xtol"):
         mu_upper_bound(np.ones((2, 2)), [(1, 1), (1, 1)], xtol=0.0)
+
+
+def test_against_slycot_ab13md_on_the_paper_closed_loop() -> None:
+    """At 200 frequencies of N(jw) for the paper's eq 29 PID: never above AB13MD (both are upper bounds
+    and ours is attained by its returned scaling) and within 1e-6 relative (AB13MD's iteration stops
+    ~2e-7 above the infimum near 900 rad/s, where d ~ 1e-3)."""
+    slycot = pytest.importorskip("slycot")
+    from fblin.robust.analysis import analyze
+    from fblin.robust.pid import MIHALY_EXAMPLE as EX
+
+    omega = np.logspace(-4, 5, 200)
+    N = analyze(EX["K"].transfer, EX["W"], EX["n"], EX["WS"], EX["WT"], EX["WKS"], omega=omega).closed_loop
+    ours = mu_upper_bound(N, STRUCTURE).bound
+    for k in range(omega.size):
+        Z = np.zeros((4, 4), complex)
+        Z[:, :2] = N[k]
+        reference = slycot.ab13md(Z, np.array([1, 3]), np.array([2, 2]))[0]
+        assert ours[k] <= reference * (1 + 1e-12)
+        assert ours[k] == pytest.approx(reference, rel=1e-6)
