@@ -61,6 +61,8 @@ _CORNER_MARGIN = 1e3
 _DAMPING_SPAN = 1e3
 #: Cap of log|W|^2 in the objective (no overflow on wild trial steps).
 _LOG_CAP = 600.0
+#: A cost below this fraction of sum(M*^2) is at the lower bound 0 of eq 8 (a global optimum).
+_ZERO_COST = 1e-9
 #: ``covers`` accepts this much rounding below |W| = M*.
 _COVER_TOL = 1e-9
 
@@ -82,7 +84,7 @@ class WeightFit:
     covers : bool
         ``min_ratio >= 1 - 1e-9``.
     success : bool
-        The optimiser converged and the weight covers.
+        The weight covers, and SLSQP converged or the cost is at its lower bound 0.
     message : str
     omega, bound : ndarray
         The data :math:`\Omega` and :math:`M^*`.
@@ -398,18 +400,21 @@ def fit_weight(
             best = (value, cand, bool(sol.success), str(sol.message))
     _, theta, converged, message = best
     num, den = layout.coefficients(theta)
-    jw_c = 1j * check_w
-    ratio_all = np.abs(np.polyval(num, jw_c) / np.polyval(den, jw_c))
-    with np.errstate(divide="ignore"):
-        ratios = np.where(check_m > 0, ratio_all / np.where(check_m > 0, check_m, 1.0), np.inf)
+    ratios = np.abs(np.polyval(num, 1j * check_w) / np.polyval(den, 1j * check_w))[keep] / check_m[keep]
     min_ratio = float(ratios.min())
     covers = bool(min_ratio >= 1.0 - _COVER_TOL)
-    jw = 1j * omega
-    l1 = float(np.abs(np.abs(np.polyval(num, jw) / np.polyval(den, jw)) ** 2 - m2).sum())
+    l1 = float(np.abs(np.abs(np.polyval(num, 1j * omega) / np.polyval(den, 1j * omega)) ** 2 - m2).sum())
+    # L >= 0 on the feasible set: a covering weight with L ~ 0 is a global optimum, whatever SLSQP said
+    # (started there, it may report incompatible linearised constraints: all of them are active).
+    at_zero = l1 <= _ZERO_COST * float(m2.sum())
+    if at_zero and not converged:
+        message = f"cost at its lower bound 0 ({message.lower()} from an already optimal start)"
+    if not covers:
+        message = f"{message}; the weight does not cover M*"
     import control
 
     return WeightFit(
         tf=control.tf(num, den), numerator=num, denominator=den, cost=l1, min_ratio=min_ratio, covers=covers,
-        success=converged and covers, message=message if covers else f"{message}; the weight does not cover M*",
+        success=covers and (converged or at_zero), message=message,
         omega=omega, bound=bound,
     )
