@@ -65,8 +65,8 @@ def main(argv: list[str]) -> None:
           f"rs margin {paper.rs_margin:.4f}, nominal performance {paper.nominal_performance:.6f}")
     if tuned is not None:
         g = tuned.gains
-        print(f"tuned PID: Kp={g.kp:.4f} Ki={g.ki:.4f} Kd={g.kd:.4f} Tf={g.tf:.4f}: mu peak {tuned.analysis.mu_peak:.6f} "
-              f"at {tuned.analysis.mu_peak_omega:.4f} rad/s; {tuned.evaluations} evaluations; "
+        print(f"tuned PID: Kp={g.kp:.4f} Ki={g.ki:.4f} Kd={g.kd:.4f} Tf={g.tf:.4f}: "
+              f"mu peak {tuned.analysis.mu_peak:.6f} at {tuned.analysis.mu_peak_omega:.4f} rad/s; {tuned.evaluations} evaluations; "
               f"run peaks {', '.join(f'{p:.6f}' for p in tuned.run_peaks)}")
 
 

@@ -376,7 +376,8 @@ class _Weights:
         zero, one = np.zeros_like(s), np.ones_like(s)
         rows = [[-r.wgn, zero, r.wgn]]
         for name, f in r.performance:
-            rows.append({"WS": [f * r.gn, f, -f * r.gn], "WKS": [zero, zero, f], "WT": [-f * r.gn, zero, f * r.gn]}[name])
+            rows.append({"WS": [f * r.gn, f, -f * r.gn], "WKS": [zero, zero, f],
+                         "WT": [-f * r.gn, zero, f * r.gn]}[name])
         rows.append([r.gn, one, -r.gn])
         return np.moveaxis(np.array(rows), (0, 1), (1, 2))
 
