@@ -1,4 +1,4 @@
-"""The improper weight fit of Mihaly et al. eq 8: the mass-spring weight beside eq 27, recovery, constraints, bad input."""
+"""Improper weight fit (Mihaly et al. eq 8): the mass-spring weight beside eq 27, recovery, constraints, bad input."""
 
 from __future__ import annotations
 

@@ -72,13 +72,17 @@ def check_frequencies(omega: Any, where: str = "omega") -> np.ndarray:
     try:
         w = np.asarray(omega, dtype=float)
     except (TypeError, ValueError):
-        raise DimensionError(f"{where}: expected an array of frequencies in rad/s, got {type(omega).__name__}") from None
+        raise DimensionError(
+            f"{where}: expected an array of frequencies in rad/s, got {type(omega).__name__}"
+        ) from None
     if w.ndim != 1 or w.size == 0:
         raise DimensionError(f"{where}: expected a non-empty 1-D array of frequencies, got shape {w.shape}")
     if not np.all(np.isfinite(w)):
         raise DimensionError(f"{where}: frequencies must be finite, got {w[~np.isfinite(w)][:3].tolist()}")
     if np.any(w <= 0):
-        raise DimensionError(f"{where}: frequencies must be > 0 rad/s, got min {w.min()}; use e.g. np.logspace(-2, 2, 200)")
+        raise DimensionError(
+            f"{where}: frequencies must be > 0 rad/s, got min {w.min()}; use e.g. np.logspace(-2, 2, 200)"
+        )
     if np.any(np.diff(w) <= 0):
         i = int(np.argmax(np.diff(w) <= 0))
         raise DimensionError(f"{where}: frequencies must be strictly increasing; {where}[{i + 1}] = {w[i + 1]} "
@@ -135,7 +139,8 @@ class InverseAdditiveUncertainty:
 
     def __post_init__(self) -> None:
         k, n = self.b_vectors.shape
-        shapes = {"magnitude": (self.magnitude.shape, (k, self.omega.size)), "bound": (self.bound.shape, self.omega.shape),
+        shapes = {"magnitude": (self.magnitude.shape, (k, self.omega.size)),
+                  "bound": (self.bound.shape, self.omega.shape),
                   "deviations": (self.deviations.shape, (k, len(self.parameter_names))),
                   "a_matrices": (self.a_matrices.shape, (k, n, n)), "points": (self.points.shape, (k, n))}
         for name, (got, want) in shapes.items():
@@ -201,7 +206,7 @@ def _linearisation(res: ResidualDynamics) -> NumericFunction:
 
 
 def _inverse_additive_magnitude(a: np.ndarray, b: np.ndarray, omega: np.ndarray) -> np.ndarray:
-    r""":math:`|1/G_\Delta(j\omega) - (j\omega)^n|` with :math:`G_\Delta = e_1^T (j\omega I - A)^{-1} b`, shape (K, N)."""
+    r""":math:`|1/G_\Delta(j\omega) - (j\omega)^n|`, :math:`G_\Delta = e_1^T (j\omega I - A)^{-1} b`; shape (K, N)."""
     k, n = b.shape
     jw = 1j * omega
     out = np.empty((k, omega.size))

@@ -126,7 +126,8 @@ def residual_dynamics(uncertain: UncertainSystem, *, v: str = "v") -> ResidualDy
 
     >>> import fblin
     >>> from fblin.robust import UncertainSystem, residual_dynamics
-    >>> res = residual_dynamics(UncertainSystem(fblin.load_model("mihaly_mass_spring"), {"k1": 0.1, "k2": 0.1, "m": 0.1}))
+    >>> us = UncertainSystem(fblin.load_model("mihaly_mass_spring"), {"k1": 0.1, "k2": 0.1, "m": 0.1})
+    >>> res = residual_dynamics(us)
     >>> res.g_tilde.T
     Matrix([[0, delta_m/m]])
     >>> sorted(res.f_tilde[1].as_ordered_terms(), key=str)

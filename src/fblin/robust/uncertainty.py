@@ -145,7 +145,8 @@ class UncertainSystem:
     Theorem 1 of the paper looks only at :math:`L_{g+\Delta g} L_f^k h`; in Case II the drift
     of the true system is :math:`f + \Delta f`, which that generic check covers as well.  A box
     that *reaches* a parameter value where the true relative degree drops (e.g. :math:`m = 0`) is
-    not detected here; :func:`inverse_additive_uncertainty` refuses a sample with zero input gain.  Eq 23 prints :math:`g = (0, -m)^T`; the bundled model
+    not detected here; :func:`inverse_additive_uncertainty` refuses a sample with zero input gain.
+    Eq 23 prints :math:`g = (0, -m)^T`; the bundled model
     follows eqs 22/25 (:math:`+m`), so here :math:`\Delta g = (0, \delta_m)^T`.
 
     References

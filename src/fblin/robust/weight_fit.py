@@ -29,12 +29,13 @@ How it is solved (the paper used MATLAB's ``fmincon``):
 * **Between the grid points.**  The constraint holds on the data grid *and* on a grid ``refine`` times
   denser, where :math:`M^*` is re-evaluated exactly for :class:`InverseAdditiveUncertainty` data and
   interpolated log-log for raw arrays (:func:`log_interpolate`); ``refine=0`` keeps the constraint on
-  :math:`\Omega` only, eq 8 literally.  Finally :math:`K` is set to the smallest value covering that grid -- the exact optimum of
-  :math:`K` for the fitted poles and zeros, and the guarantee that ``min_ratio >= 1``.
+  :math:`\Omega` only, eq 8 literally.  Finally :math:`K` is set to the smallest value covering that
+  grid -- the exact optimum of :math:`K` for the fitted poles and zeros, and the guarantee that
+  ``min_ratio >= 1``.
 
 A weight whose excess of zeros :math:`m - n` is below the high-frequency log-log slope of
-:math:`M^*` (estimated over the top decade of the grid; it is :math:`n` for an :math:`n`-th order
-chain in Case I) cannot bound :math:`M^*` beyond the grid and would cover the grid only by inflating
+:math:`M^*` (estimated over the top decade of the grid; :math:`n` for an :math:`n`-th order chain
+whose input gain is uncertain, Theorems 2-3) cannot bound :math:`M^*` beyond the grid and would cover the grid only by inflating
 the gain everywhere: such degrees are refused with :class:`~fblin.exceptions.DimensionError`.
 
 References
