@@ -171,7 +171,8 @@ def test_full_precision_at_the_paper_scale_table_b3(alpha):
     _, s = ukf.step(s, y[0])
     x_hat, s = ukf.step(s, y[1], 0.05)
     x_ref, P_ref = _mp_reference(m, Q, R_B3, x0, P0, y, 0.05, alpha, 2.0, 0.0)
-    # x to a few ulps of |x|; P to 1e-12 of its size, which a float64 evaluation of the textbook sums
-    # at x + Delta_i misses by 3 (alpha = 1) to 6 (alpha = 1e-3) orders (benchmarks/bench_ukf.py)
+    # x to a few ulps of |x| (observed 2e-16); P to 1e-14 of its size (observed 3e-16), where the textbook
+    # sums evaluated in float64 at the points x + Delta_i are off by 7e-12 (alpha = 1) and 2e-9
+    # (alpha = 1e-3) relative (benchmarks/bench_ukf.py)
     np.testing.assert_allclose(x_hat, x_ref, rtol=0, atol=1e-15 * np.abs(x_ref).max())
-    np.testing.assert_allclose(s.P, P_ref, rtol=0, atol=1e-12 * np.abs(P_ref).max())
+    np.testing.assert_allclose(s.P, P_ref, rtol=0, atol=1e-14 * np.abs(P_ref).max())

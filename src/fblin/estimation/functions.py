@@ -17,10 +17,12 @@ from the image of :math:`x` without forming :math:`x + \Delta_i`:
     (y_0 + d)^p - y_0^p = \sum_{j=1}^{p}\binom{p}{j} y_0^{\,p-j} d^{\,j},
 
 so the deviations carry full relative precision even when :math:`\|\Delta_i\|
-\ll \|x\|` (a covariance of :math:`10^{-14}\,\mathrm m^2` around states of
-:math:`10^{-2}`, the paper's case), where :math:`f(x + \Delta_i) - f(x)` would
-keep only the leading :math:`\log_{10}(\|\Delta\|/(\epsilon\|x\|)) \approx 8`
-digits.  Any object with the attributes ``A``, ``B``, ``C``, ``E`` and
+\ll \|x\|`, whereas :math:`f(x + \Delta_i) - f(x)` keeps only about
+:math:`\log_{10}(\|\Delta\|/(\epsilon\|x\|))` digits: in the paper's case
+(:math:`P \sim 10^{-13}` around :math:`|x| \sim 7\cdot10^{-2}`, Table B.3) about
+10 for :math:`\alpha = 1` and 7 for :math:`\alpha = 10^{-3}`, measured as a
+relative error of the filtered covariance of :math:`7\cdot10^{-12}` and
+:math:`2\cdot10^{-9}` against :math:`3\cdot10^{-16}` here (``benchmarks/bench_ukf.py``).  Any object with the attributes ``A``, ``B``, ``C``, ``E`` and
 ``zeta_powers`` of :class:`fblin.ident.NLSSModel` is accepted.
 
 References
@@ -155,7 +157,7 @@ class NLSSFunctions:
 
     def measurement_deviations(self, x: np.ndarray, offsets: np.ndarray) -> tuple[float, np.ndarray]:
         r""":math:`h(x)` and the deviations :math:`h(x + \Delta_i) - h(x) = C\Delta_i`, shape (N,)."""
-        return float(x @ self.C), offsets @ self.C
+        return float(x.dot(self.C)), offsets.dot(self.C)
 
     def process_deviations(self, x: np.ndarray, offsets: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:
         r""":math:`f(x, u)` and the deviations :math:`f(x + \Delta_i, u) - f(x, u)` (rows), computed exactly.
@@ -172,10 +174,11 @@ class NLSSFunctions:
         f0 : ndarray (n,)
         D : ndarray (N, n)
         """
-        y0 = float(x @ self.C)
+        # ndarray.dot rather than @: a third of the call overhead on these tiny arrays (the filter's hot path)
+        y0 = float(x.dot(self.C))
         y0_powers = y0 ** self._exps                                     # y0^0 .. y0^pmax
         pmax = self._G.shape[0]
-        coeff = (y0_powers[:pmax] @ self._G).reshape(pmax, -1)          # rows c_1 .. c_pmax
-        d_powers = (offsets @ self.C)[:, None] ** self._exps1            # d^1 .. d^pmax
-        f0 = self.A @ x + u * self.B + y0_powers @ self._H
-        return f0, offsets @ self._At + d_powers @ coeff
+        coeff = y0_powers[:pmax].dot(self._G).reshape(pmax, -1)         # rows c_1 .. c_pmax
+        d_powers = offsets.dot(self.C)[:, None] ** self._exps1           # d^1 .. d^pmax
+        f0 = self.A.dot(x) + u * self.B + y0_powers.dot(self._H)
+        return f0, offsets.dot(self._At) + d_powers.dot(coeff)

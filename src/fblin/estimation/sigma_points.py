@@ -316,7 +316,7 @@ def _potrf() -> Callable[..., tuple[np.ndarray, int]]:
 # ------------------------------------------------------------------------------------------------ the transform
 def _centred(D: np.ndarray, wm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     r"""Weighted mean :math:`\delta = \sum_i W^{(m)}_i D_i` of the rows of ``D`` and the centred rows."""
-    delta = wm @ D
+    delta = wm.dot(D)
     return delta, D - delta
 
 

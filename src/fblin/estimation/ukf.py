@@ -27,8 +27,8 @@ form; Julier & Uhlmann 2004):
 
     \hat y = C\hat x^-, \quad P_{xy} = P^-C^{\mathsf T}, \quad P_{yy} = CP^-C^{\mathsf T} + R, \quad
     K = P_{xy}/P_{yy}, \quad \hat x = \hat x^- + K\,(y(k) - \hat y), \\
-    P = (I - KC)\,P^-(I - KC)^{\mathsf T} + KRK^{\mathsf T} = W W^{\mathsf T}, \qquad
-    W = \bigl[(I - KC)S^- \;\; \sqrt R\,K\bigr].
+    P = (I - KC)\,P^-(I - KC)^{\mathsf T} + KRK^{\mathsf T} = LL^{\mathsf T} + tt^{\mathsf T}, \qquad
+    L = (I - KC)S^-, \; t = \sqrt R\,K.
 
 The measurement moments :math:`\hat y, P_{xy}, P_{yy}` are what the unscented
 transform of the linear map :math:`h(x) = Cx` gives exactly (the transform is
@@ -48,10 +48,10 @@ Numerical choices
   weight of a small :math:`\alpha` never multiplies anything but
   :math:`D_0 = 0`.
 * **Factored Joseph update.**  The covariance update is Joseph's form, written
-  as the Gram matrix :math:`WW^{\mathsf T}` of a factor built from
-  :math:`S^-`: symmetric and positive semidefinite by construction, for any
-  gain, with rounding errors relative to :math:`\|S^-\|\,\|W\|` rather than
-  :math:`\|P^-\|`.  The short form :math:`P^- - KP_{yy}K^{\mathsf T}`
+  as a sum of two Gram matrices of factors built from :math:`S^-`: symmetric
+  (exactly, in floating point) and positive semidefinite by construction, for
+  any gain, with rounding errors of the order of :math:`\epsilon\|S^-\|\,\|L\|`
+  rather than :math:`\epsilon\|P^-\|`.  The short form :math:`P^- - KP_{yy}K^{\mathsf T}`
   subtracts nearly equal matrices whenever the measurement is much more
   precise than the prior (a wide :math:`P_0` against a tiny :math:`R`) and
   can lose definiteness -- the failure reported for filterpy below.  Joseph's
@@ -179,7 +179,7 @@ def _variance(value: Any) -> float:
 
 
 def _finite(value: Any, name: str, k: int) -> float:
-    if type(value) is not float:
+    if not isinstance(value, float):                     # float and numpy.float64 go straight through
         if isinstance(value, (str, bytes)):
             raise DimensionError(f"{name}: expected a real number at step k={k}, got the string {value!r}")
         try:
@@ -193,7 +193,7 @@ def _finite(value: Any, name: str, k: int) -> float:
     if not math.isfinite(value):
         raise EstimationError(f"{name} at step k={k} is {value}: the filter needs finite data; "
                               f"drop or interpolate the sample before calling step()")
-    return value
+    return float(value)
 
 
 @dataclass(frozen=True, eq=False)
@@ -387,33 +387,35 @@ class UKF:
                                   f"check the model, Q and R") from None
 
     def _predict(self, x: np.ndarray, P: np.ndarray, u: float, k: int) -> tuple[np.ndarray, np.ndarray]:
-        offsets = self._xi @ self._sqrt(P, k).T
+        # ndarray.dot rather than @ throughout the step: a third of the call overhead at these sizes
+        offsets = self._xi.dot(self._sqrt(P, k).T)
         f0, D = self.functions.process_deviations(x, offsets, u)
         delta, Dc = _centred(D, self._wm)
-        return f0 + delta, Dc.T @ (self._wc_col * Dc) + self.Q
+        return f0 + delta, Dc.T.dot(self._wc_col * Dc) + self.Q
 
     def _update(self, x: np.ndarray, P: np.ndarray, y: float, k: int) -> tuple[np.ndarray, UKFState]:
         S = self._sqrt(P, k)
         C = self.functions.C
-        g = C @ S                                        # C S^-, so C P^- C^T = g g^T
+        g = C.dot(S)                                     # C S^-, so C P^- C^T = g g^T
         if self.closed_form_update:
-            y_hat = float(C @ x)
-            pxy = S @ g
-            pyy = float(g @ g) + self.R
+            y_hat = float(C.dot(x))
+            pxy = S.dot(g)
+            pyy = float(g.dot(g)) + self.R
         else:
-            offsets = self._xi @ S.T
+            offsets = self._xi.dot(S.T)
             h0, dy = self.functions.measurement_deviations(x, offsets)
             delta_y, Dy = _centred(dy, self._wm)
             _, Dx = _centred(offsets, self._wm)
             wDy = self._wc * Dy
             y_hat = h0 + float(delta_y)
-            pxy = Dx.T @ wDy
-            pyy = float(Dy @ wDy) + self.R
+            pxy = Dx.T.dot(wDy)
+            pyy = float(Dy.dot(wDy)) + self.R
         e = y - y_hat
         if not (math.isfinite(e) and math.isfinite(pyy) and pyy > 0):
             raise EstimationError(f"step k={k}: the prediction diverged (innovation {e!r}, innovation variance "
                                   f"{pyy!r}); check the model, Q and R, and that u_applied is u(k-1)")
         K = pxy / pyy
-        W = np.concatenate((S - K[:, None] * g, (self._sqrt_r * K)[:, None]), axis=1)
+        L = S - K[:, None] * g                           # (I - K C) S^-
+        t = self._sqrt_r * K
         x_new = _readonly(x + K * e)
-        return x_new, UKFState(x_new, _readonly(W @ W.T), k + 1, e, pyy)
+        return x_new, UKFState(x_new, _readonly(L.dot(L.T) + t[:, None] * t), k + 1, e, pyy)
