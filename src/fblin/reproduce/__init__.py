@@ -23,6 +23,7 @@ REPRODUCTIONS: dict[str, str] = {
     "robenack-crane": "robenack:run_crane",
     "elobaid": "elobaid:run",
     "floren-ident": "floren_ident:run",
+    "floren-control": "floren_control:run",
 }
 
 

@@ -1,0 +1,88 @@
+"""``fblin reproduce floren-control``: Floren et al. §4.3-4.4 and §5, Figs 8-11, 13, Table 2.
+
+The quick run is checked in the default run (every claim at a reduced scale: 2 realisations
+for Fig 8, one for each other Table 2 case, two perturbation levels for Fig 10); the paper-scale
+run is marked slow.
+
+Three of the paper's claims are not reproduced and are reported as such by the command (exit
+code 1): Fig 10's "the classical law leaves more distortion at alpha = 0" and "the proposed
+controller stays consistent" (with Table B.3 as printed the proposed loop leaves -45 dB of
+combined distortion noise-free, the classical law at 1 kHz -61 dB), and §5 (Table B.4 as printed
+is non-minimum phase, so the tracking law diverges).  The tests check that the other claims hold
+and that these three are reported with their measurements.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from fblin.reproduce import Reproduction
+from fblin.reproduce.floren_control import PAPER_TABLE_2, run
+
+FIGURES = ("fig8_distortion_linearised.png", "fig11_incomplete_model.png", "fig13_extrapolation.png",
+           "fig9_inputs.png", "fig10_robustness.png")
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory: pytest.TempPathFactory) -> Reproduction:
+    return run(tmp_path_factory.mktemp("floren_control_quick"), quick=True)
+
+
+def test_quick_metrics_and_figures(quick: Reproduction) -> None:
+    doc = json.loads((quick.out_dir / "metrics.json").read_text())
+    assert doc["reproduction"] == "floren-control"
+    assert set(doc["metrics"]) == {"quick", "fig8_table2", "fig9", "fig10", "section5"}
+    assert set(doc["metrics"]["fig8_table2"]["table_2"]) == set(PAPER_TABLE_2)
+    for name in FIGURES:
+        data = (quick.out_dir / name).read_bytes()
+        assert len(data) > 10_000 and data[:8] == b"\x89PNG\r\n\x1a\n", name
+
+
+REPRODUCED = (
+    "Fig 8: odd and even distortions close to the noise floor",
+    "Fig 8: residual distortions near 3.8 and 7.6 Hz ~50 dB below the output",
+    "Table 2: tracking error well below 1 % in all three tests",
+    "Table 2: the incomplete model's UKF error is larger",
+    "Fig 9: largest input increments at the start of each outer period",
+    "Fig 10: the classical law degrades as alpha grows",
+)
+
+
+def test_quick_claims(quick: Reproduction) -> None:
+    verdict = {c.name: c for c in quick.claims}
+    failed = [str(verdict[name]) for name in REPRODUCED if not verdict[name].passed]
+    assert not failed, failed
+    assert len(quick.claims) == 9
+    for c in quick.claims:  # every claim, held or not, reports what was measured
+        assert any(ch.isdigit() for ch in c.detail), c
+
+
+def test_table_b4_as_printed_is_non_minimum_phase() -> None:
+    # the reason the §5 claim cannot be reproduced: a real zero outside the unit circle (1.33 at
+    # ts = 1/1024 s), independent of the controller
+    import control
+
+    from fblin.ident import NLSSModel
+
+    zeros = control.zeros(NLSSModel.floren_table_b4().linear_part())
+    assert any(abs(z.imag) < 1e-9 and z.real > 1.2 for z in zeros), zeros
+
+
+def test_table_2_orders_of_magnitude(quick: Reproduction) -> None:
+    # Table 2 (complete model, 0.12 N): measured output 3.82e-4 m, UKF error 2.98 %; the quick run has
+    # 2 realisations, so the RMS output is held to +-25 % and the UKF error to a factor 3 (it depends on
+    # the noise realisation and the multisine phases)
+    row = quick.metrics["fig8_table2"]["table_2"]["complete"]
+    assert row["rms_y"] == pytest.approx(PAPER_TABLE_2["complete"][0], rel=0.25)
+    assert 100 * PAPER_TABLE_2["complete"][2] / 3 <= row["ukf_pct"] <= 3 * 100 * PAPER_TABLE_2["complete"][2]
+
+
+@pytest.mark.slow
+def test_paper_scale(tmp_path: Path) -> None:
+    rep = run(tmp_path, quick=False)
+    verdict = {c.name: c for c in rep.claims}
+    failed = [str(verdict[name]) for name in REPRODUCED if not verdict[name].passed]
+    assert not failed, failed
