@@ -149,16 +149,19 @@ def warm_state(case: str, closed_form: bool):
     return ukf, s, tb, ts, float(y[-1]), float(u[-1])
 
 
-def main() -> None:
-    rows = []
+def main(rounds: int = 3) -> None:
+    calls = []
     for case, (m, *_rest) in CASES.items():
         for closed_form in (True, False):
             ukf, s, tb, ts, y, u = warm_state(case, closed_form)
             name = "fblin UKF, " + ("closed-form update" if closed_form else "unscented update")
-            rows.append((case, m.nx, name, best(lambda: ukf.step(s, y, u), 5000) * 1e6))
-        rows.append((case, m.nx, "textbook UKF (baseline)", best(lambda: tb.step(ts, y, u), 2000) * 1e6))
+            calls.append((case, m.nx, name, (lambda ukf=ukf, s=s, y=y, u=u: ukf.step(s, y, u)), 5000))
+        calls.append((case, m.nx, "textbook UKF (baseline)", (lambda tb=tb, ts=ts, y=y, u=u: tb.step(ts, y, u)), 2000))
+    # the machine is shared: the best of several interleaved rounds, so that a burst of load on
+    # another core does not land on one row only
+    times = [min(best(fn, number) for _ in range(rounds)) * 1e6 for *_, fn, number in calls]
     print(f"{'model':<10} {'n':>2}  {'filter':<36} {'µs/step':>8}")
-    for case, n, name, us in rows:
+    for (case, n, name, *_), us in zip(calls, times):
         print(f"{case:<10} {n:>2}  {name:<36} {us:>8.1f}")
     print("\nprecision at the paper scale (Table B.3, R = 1.13e-14, P ~ 1e-13, |x| ~ 7e-2):")
     print("relative error of P(1|1) against 60-digit arithmetic")

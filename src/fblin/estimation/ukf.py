@@ -231,7 +231,8 @@ class UKF:
     Notes
     -----
     See the module notes for the algorithm and its numerical choices.  One
-    step costs about 20 µs for :math:`n = 2` (``benchmarks/bench_ukf.py``).
+    step costs 25--30 µs for :math:`n = 2` and :math:`n = 4` on a shared
+    2-core machine (``benchmarks/bench_ukf.py``).
 
     References
     ----------
