@@ -17,6 +17,7 @@ sim/       closed-loop simulation: continuous, sampled (ZOH), multi-rate, satura
 ident/     multisines, nonlinear distortion analysis, BLA, subspace and nonlinear state-space models
 estimation/ the unscented Kalman filter for identified models
 datadriven/ the multi-rate predictive linearising controller on identified models (Floren et al.)
+robust/    uncertainty from residual terms, improper weight fit, mu analysis, PID tuning (Mihaly et al.)
 plotting/  Matplotlib figures (imported lazily)
 reproduce/ one module per source paper (``fblin reproduce NAME``)
 parallel   independent runs through any concurrent.futures-style executor, with progress
@@ -28,6 +29,7 @@ from . import datadriven as datadriven
 from . import digital as digital
 from . import estimation as estimation
 from . import ident as ident
+from . import robust as robust
 from . import sim as sim
 from .autodiff import CompilerError as CompilerError
 from .autodiff import TaylorLie as TaylorLie
