@@ -18,12 +18,14 @@ from the image of :math:`x` without forming :math:`x + \Delta_i`:
 
 so the deviations carry full relative precision even when :math:`\|\Delta_i\|
 \ll \|x\|`, whereas :math:`f(x + \Delta_i) - f(x)` keeps only about
-:math:`\log_{10}(\|\Delta\|/(\epsilon\|x\|))` digits: in the paper's case
-(:math:`P \sim 10^{-13}` around :math:`|x| \sim 7\cdot10^{-2}`, Table B.3) about
-10 for :math:`\alpha = 1` and 7 for :math:`\alpha = 10^{-3}`, measured as a
-relative error of the filtered covariance of :math:`7\cdot10^{-12}` and
-:math:`2\cdot10^{-9}` against :math:`3\cdot10^{-16}` here (``benchmarks/bench_ukf.py``).  Any object with the attributes ``A``, ``B``, ``C``, ``E`` and
-``zeta_powers`` of :class:`fblin.ident.NLSSModel` is accepted.
+:math:`\log_{10}(\|\Delta\|/(\epsilon\|x\|))` digits.  In the paper's case
+(:math:`P \sim 10^{-13}` around :math:`|x| \sim 7\cdot10^{-2}`, Table B.3) that is
+about 10 digits for :math:`\alpha = 1` and 7 to 8 for :math:`\alpha = 10^{-3}`;
+the filtered covariance of a textbook evaluation is then off by
+:math:`7\cdot10^{-12}` and :math:`2\cdot10^{-9}` relative, against
+:math:`3\cdot10^{-16}` here (``benchmarks/bench_ukf.py``).  Any object with the
+attributes ``A``, ``B``, ``C``, ``E`` and ``zeta_powers`` of
+:class:`fblin.ident.NLSSModel` is accepted.
 
 References
 ----------

@@ -43,10 +43,11 @@ Numerical choices
   formed: :class:`~fblin.estimation.functions.NLSSFunctions` computes
   :math:`D_i` directly from :math:`\Delta_i` (:math:`A\Delta_i` plus a binomial
   expansion of the output monomials), so the prediction keeps full relative
-  precision with the paper's variances (:math:`R = 1.13\cdot10^{-14}\,\mathrm m^2`
-  against states of order :math:`10^{-2}`), and the large negative central
-  weight of a small :math:`\alpha` never multiplies anything but
-  :math:`D_0 = 0`.
+  precision with the paper's variances (:math:`R = 1.13\cdot10^{-14}\,\mathrm m^2`,
+  :math:`P \sim 10^{-13}` around states of order :math:`10^{-2}`).  The large
+  negative central weights of a small :math:`\alpha` then multiply only
+  :math:`D_0 = 0` in the mean and the second-order mean shift
+  :math:`\delta\delta^{\mathsf T}` in the covariance, so no large terms cancel.
 * **Factored Joseph update.**  The covariance update is Joseph's form, written
   as a sum of two Gram matrices of factors built from :math:`S^-`: symmetric
   (exactly, in floating point) and positive semidefinite by construction, for
