@@ -69,7 +69,7 @@ def _run(ukf: UKF, y: np.ndarray, u: np.ndarray):
 def _assert_equal_to_kf(xs, Ps, xr, Pr):
     # 1e-9 relative to the scale of each trajectory: both filters are backward stable and the
     # problems well conditioned (spectral radius <= 0.98, R >= 0.1), so the two differ by rounding
-    # (at most 4e-14 over 40 seeds x 6 filters); a 1 % error in the non-central weights shows at 3e-3
+    # (at most 4e-14 over 40 seeds x 6 filters x 150 steps); a 1 % error in the non-central weights: 3e-3
     np.testing.assert_allclose(xs, xr, rtol=1e-9, atol=1e-9 * np.abs(xr).max())
     np.testing.assert_allclose(Ps, Pr, rtol=1e-9, atol=1e-9 * np.abs(Pr).max())
 
@@ -79,7 +79,7 @@ def _assert_equal_to_kf(xs, Ps, xr, Pr):
        n=st.integers(1, 4), seed=st.integers(0, 2 ** 32 - 1))
 def test_ukf_equals_kalman_filter_on_linear_gaussian_model(alpha, beta, kappa, n, seed):
     rng = np.random.default_rng(seed)
-    model, Q, R, x0, P0, y, u = _linear_problem(rng, n, 80)
+    model, Q, R, x0, P0, y, u = _linear_problem(rng, n, 150)
     xr, Pr = kalman_filter(model.A, model.B, model.C, Q, R, x0, P0, y, u)
     for sp in (MerweScaledSigmaPoints(alpha=alpha, beta=beta, kappa=kappa), JulierSigmaPoints(kappa=kappa)):
         for closed_form in (False, True):       # the general unscented update, and the closed form
