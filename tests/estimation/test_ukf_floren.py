@@ -76,11 +76,12 @@ def _check_consistent(model: NLSSModel, R: float, Q: np.ndarray, P0: np.ndarray,
     # the output estimate is more precise than one measurement
     assert rms_err < error_bound * np.sqrt(R)
     # ... and as precise as the filter claims: the output error decorrelates over ~200 samples here
-    # (NEES autocorrelation 0.36 at lag 200), so the pooled RMS rests on >= 40 independent samples and
-    # its relative standard deviation is <= 1/sqrt(2*40) = 0.11: [0.65, 1.5] is a 3-sigma band
+    # (NEES autocorrelation 0.36 at lag 200), so the pooled RMS of every caller's runs*(steps - burn_in)
+    # >= 9000 samples rests on >= 45 independent ones, relative standard deviation <= 1/sqrt(2*45) = 0.11:
+    # [0.65, 1.5] is a 3-sigma band
     assert 0.65 < rms_err / rms_sd < 1.5
-    # NIS: white chi2(1) for a consistent filter; mean over M = runs*(steps - burn_in) samples has
-    # standard deviation sqrt(2/M) <= 0.015 here: +-0.06 is 4 sigma
+    # NIS: white chi2(1) for a consistent filter; the mean of M = runs*(steps - burn_in) >= 9000 samples
+    # has standard deviation sqrt(2/M) <= 0.015: +-0.06 is 4 sigma
     assert abs(np.mean(nis) - 1.0) < 0.06
     # NEES at the last step, summed over independent runs ~ chi2(n runs): 99.9 % two-sided region
     lo, hi = chi2.ppf([0.0005, 0.9995], model.nx * runs)
@@ -176,3 +177,13 @@ def test_full_precision_at_the_paper_scale_table_b3(alpha):
     # (alpha = 1e-3) relative (benchmarks/bench_ukf.py)
     np.testing.assert_allclose(x_hat, x_ref, rtol=0, atol=1e-15 * np.abs(x_ref).max())
     np.testing.assert_allclose(s.P, P_ref, rtol=0, atol=1e-14 * np.abs(P_ref).max())
+
+
+def test_wide_prior_against_tiny_noise_table_b3():
+    """P0 = 1e-4 I against R = 1.13e-14: the first update shrinks the output variance by ~3e6; P stays
+    symmetric psd and the filter consistent after the transient.  (The short form P - K Pyy K^T passes
+    this too on this model: the Joseph form is the defensive choice, not a demonstrated necessity here.)"""
+    rng = np.random.default_rng(11)
+    m = NLSSModel.floren_table_b3()
+    u = _input(rng, 8, 2500, m.ts, (0.7, 1.9, 3.1, 4.3, 6.1, 8.9, 13.3), 0.12)
+    _check_consistent(m, R_B3, 0.05 * R_B3 * np.eye(2), 1e-4 * np.eye(2), u, rng, burn_in=1000, error_bound=0.11)

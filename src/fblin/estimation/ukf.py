@@ -55,8 +55,10 @@ Numerical choices
   rather than :math:`\epsilon\|P^-\|`.  The short form :math:`P^- - KP_{yy}K^{\mathsf T}`
   subtracts nearly equal matrices whenever the measurement is much more
   precise than the prior (a wide :math:`P_0` against a tiny :math:`R`) and
-  can lose definiteness -- the failure reported for filterpy below.  Joseph's
-  form applies exactly because the output map of eq (10) is linear.
+  can lose definiteness -- the failure reported for filterpy below; on the
+  paper's two models it happens not to (tests/estimation), and the factored
+  form costs no more.  Joseph's form applies exactly because the output map
+  of eq (10) is linear.
 * **Robust square root.**  :func:`~fblin.estimation.sigma_points.psd_sqrt`:
   Cholesky, and for a numerically singular matrix an eigen-decomposition with
   negative eigenvalues clipped to zero (exact for a positive semidefinite
