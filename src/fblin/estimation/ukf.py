@@ -279,7 +279,7 @@ class UKF:
         set_(self, "functions", fns)
         Q = _symmetric(_covariance(self.Q, "Q", n), "Q")
         lam = np.linalg.eigvalsh(Q)
-        if lam[0] < -_PSD_RTOL * max(float(np.max(np.abs(lam))), 0.0):
+        if lam[0] < -_PSD_RTOL * float(np.max(np.abs(lam))):
             raise DimensionError(f"Q: the process noise covariance must be positive semidefinite, got smallest "
                                  f"eigenvalue {lam[0]:.3g}")
         set_(self, "Q", Q)
