@@ -22,8 +22,12 @@ Fig 1 (uncertainty data and weight)
 PID tuning (eq 29)
     :func:`~fblin.robust.tune_pid` against eq 27's :math:`W` from 3 seeded random starts only (not
     from eq 29; quick: 2): claim peak :math:`\bar\mu \le 0.9968 + 10^{-4}` (our fixed-structure
-    synthesis is no worse than ``musyn``'s).  Full run only: tuned against our :math:`W`, claim the
-    peak is < 1 (robust performance with our own uncertainty model).  Gains reported beside eq 29.
+    synthesis is no worse than ``musyn``'s).  Full run only: tuned against our :math:`W` (3 starts),
+    claim the peak is no worse than eq 29's with our :math:`W` (+1e-4); whether it is < 1 (robust
+    performance with our own, covering, uncertainty model) is reported, not judged: our :math:`W`
+    lies 1-31 % above eq 27 (5 % near 0.3 rad/s, where :math:`\bar\mu` then peaks; 31 % near
+    1 rad/s, where :math:`M^*` dips and eq 27 itself falls 8 % below our :math:`M^*`), and eq 29 gives
+    1.014 with it -- the paper's margin 0.9968 does not absorb that.  Gains reported beside eq 29.
 
 §V Monte Carlo (Figs 2-3)
     :func:`~fblin.robust.validation.monte_carlo`: 10 runs (quick: 3) of the *true* plant, parameters
@@ -126,9 +130,11 @@ def _mu(fit: Any, quick: bool) -> tuple[dict[str, Any], list[Claim]]:
                                 "stable": b.stable, "starts": starts}
         paper_own = analyze(E["K"].transfer, own, E["n"], E["WS"], E["WT"], E["WKS"])
         metrics["paper_K_own_W"] = {"mu_peak": paper_own.mu_peak, "mu_peak_omega": paper_own.mu_peak_omega}
-        claims.append(Claim("PID tuned against own W: mu < 1", bool(b.stable and b.mu_peak < 1.0),
+        claims.append(Claim("PID tuned against own W: mu <= eq 29's",
+                            bool(b.stable and b.mu_peak <= paper_own.mu_peak + TUNE_SLACK),
                             f"{b.mu_peak:.6f} at {b.mu_peak_omega:.4g} rad/s with kp={g2.kp:.4f} ki={g2.ki:.4f} "
-                            f"kd={g2.kd:.4f} tf={g2.tf:.4f} (eq 29 with own W: {paper_own.mu_peak:.6f})"))
+                            f"kd={g2.kd:.4f} tf={g2.tf:.4f} (eq 29 with own W: {paper_own.mu_peak:.6f}); "
+                            f"robust performance mu < 1: {'yes' if b.mu_peak < 1.0 else 'no'}"))
     return metrics, claims
 
 
