@@ -30,6 +30,10 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_controller.py
 	$(BIN)/python benchmarks/bench_ident.py
 	$(BIN)/python benchmarks/bench_nlss_simulate.py
+	$(BIN)/python benchmarks/bench_ukf.py
+	$(BIN)/python benchmarks/bench_datadriven.py
+	$(BIN)/python benchmarks/bench_closed_loop.py
+	$(BIN)/python benchmarks/bench_robust.py
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache
