@@ -24,6 +24,7 @@ REPRODUCTIONS: dict[str, str] = {
     "elobaid": "elobaid:run",
     "floren-ident": "floren_ident:run",
     "floren-control": "floren_control:run",
+    "mihaly": "mihaly:run",
 }
 
 

@@ -20,3 +20,7 @@ from .pid import MIHALY_EXAMPLE as MIHALY_EXAMPLE
 from .pid import PIDGains as PIDGains
 from .pid import PIDTuning as PIDTuning
 from .pid import tune_pid as tune_pid
+from .validation import ClosedLoopRun as ClosedLoopRun
+from .validation import MonteCarloResult as MonteCarloResult
+from .validation import closed_loop_run as closed_loop_run
+from .validation import monte_carlo as monte_carlo
