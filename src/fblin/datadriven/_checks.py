@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import math
-import operator
 from typing import Any
 
 import numpy as np
 
+from .._validation import count as count
+from .._validation import finite_array, positive_float
 from ..exceptions import DimensionError
 from ..ident.nlss import NLSSModel
 from .errors import ControllerDesignError
@@ -15,26 +15,7 @@ from .errors import ControllerDesignError
 
 def positive(value: Any, name: str, hint: str = "") -> float:
     """``value`` as a positive finite float, else :class:`ControllerDesignError`."""
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise ControllerDesignError(f"{name}: expected a positive number, got {value!r}") from None
-    if not (math.isfinite(out) and out > 0.0):
-        raise ControllerDesignError(f"{name}: expected a positive finite number, got {value!r}{hint}")
-    return out
-
-
-def count(value: Any, name: str, minimum: int, error: type[Exception] = DimensionError) -> int:
-    """``value`` as an integer ``>= minimum`` (bools refused)."""
-    if isinstance(value, (bool, np.bool_)):
-        raise error(f"{name}: expected an integer >= {minimum}, got {value!r}")
-    try:
-        out = operator.index(value)
-    except TypeError:
-        raise error(f"{name}: expected an integer >= {minimum}, got {value!r}") from None
-    if out < minimum:
-        raise error(f"{name}: expected an integer >= {minimum}, got {out}")
-    return int(out)
+    return positive_float(value, name, error=ControllerDesignError, hint=hint)
 
 
 def real_scalar(value: Any, name: str) -> float:
@@ -60,12 +41,4 @@ def nlss_model(model: Any, name: str = "model") -> NLSSModel:
 
 def state_vector(value: Any, name: str, nx: int) -> np.ndarray:
     """``value`` as a finite float vector of shape ``(nx,)``, else :class:`DimensionError`."""
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise DimensionError(f"{name}: expected a real vector of shape ({nx},), got {value!r}") from None
-    if arr.shape != (nx,):
-        raise DimensionError(f"{name}: expected shape ({nx},) (the model order), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise DimensionError(f"{name}: every entry must be finite (found NaN or inf)")
-    return arr
+    return finite_array(value, name, (nx,), "the model order", read_only=False)

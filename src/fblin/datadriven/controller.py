@@ -229,7 +229,7 @@ class LinearizingController:
                 f"(N_p,max = t_out/t_in in N, Floren et al. §3.1); got t_out = {t_out:g} s, t_in = {t_in:g} s, "
                 f"ratio {ratio:.12g}; choose t_in = t_out / N for an integer N >= 1")
         Q, R = positive(self.Q, "Q"), positive(self.R_delta, "R_delta")
-        min_h = count(self.min_horizon, "min_horizon", 1, ControllerDesignError)
+        min_h = count(self.min_horizon, "min_horizon", 1, error=ControllerDesignError)
         if min_h > N:
             raise ControllerDesignError(
                 f"min_horizon: expected an integer in [1, N_p,max] = [1, {N}], got {min_h}")

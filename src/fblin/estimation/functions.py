@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import finite_array
 from ..exceptions import DimensionError
 
 __all__ = ["NLSSFunctions"]
@@ -49,17 +50,7 @@ _ATTRIBUTES = ("A", "B", "C", "E", "zeta_powers")
 
 
 def _matrix(model: Any, name: str, shape: tuple[int, ...]) -> np.ndarray:
-    value = getattr(model, name)
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise DimensionError(f"model.{name}: expected a real array of shape {shape}, got {value!r}") from None
-    if arr.shape != shape:
-        raise DimensionError(f"model.{name}: expected shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise DimensionError(f"model.{name}: every entry must be finite (found NaN or inf)")
-    arr.setflags(write=False)
-    return arr
+    return finite_array(getattr(model, name), f"model.{name}", shape)
 
 
 def _powers(value: Any) -> tuple[int, ...]:

@@ -78,7 +78,8 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import DimensionError, SimulationError
-from .nlss import NLSSModel, _as_input, _count, _positive_float, _powers
+from .._validation import count, positive_float
+from .nlss import NLSSModel, _as_input, _powers
 
 __all__ = ["FitInfo", "ErrorSpectrum", "fit_nlss", "relative_rms_error", "error_spectrum"]
 
@@ -226,7 +227,7 @@ def error_spectrum(y: Any, y_hat: Any, *, fs: float) -> ErrorSpectrum:
         Shapes differ, non-finite data, or ``fs`` not positive.
     """
     Y, Yh = _pair(y, y_hat, ("y", "y_hat"))
-    fs = _positive_float(fs, "fs")
+    fs = positive_float(fs, "fs")
     N = Y.shape[1]
     spec = np.fft.rfft(np.stack([Y, Y - Yh]), axis=-1) / math.sqrt(N)
     mag = np.sqrt(np.mean(np.abs(spec) ** 2, axis=1))
@@ -459,7 +460,6 @@ class _Problem:
                 rel = (cost - new) / cost
                 theta = trial
                 small_x = np.linalg.norm(step * d) < xtol * (np.linalg.norm(theta[free] * d) + xtol)
-                cost_old = cost
                 JtJf, Jtrf, cost = self.normal_equations(theta)
                 njev += 1
                 near_gn = lam < 1.0            # a heavily damped step says nothing about convergence
@@ -470,7 +470,6 @@ class _Problem:
                 if small_x and near_gn:
                     status, message = 3, "`xtol` termination condition is satisfied."
                     break
-                del cost_old
             else:
                 lam *= 4.0
                 if lam > 1e12:
@@ -577,12 +576,12 @@ def fit_nlss(
     if np.ndim(u) != np.ndim(y) or U.shape != Y.shape:
         raise DimensionError(f"u and y: expected the same shape (N,) or (R, N), got {np.shape(u)} and "
                              f"{np.shape(y)}; every output sample needs its input sample")
-    nx = _count(nx, "nx", 1)
-    ts = _positive_float(ts, "ts")
+    nx = count(nx, "nx", 1)
+    ts = positive_float(ts, "ts")
     powers = _powers(zeta_powers)
     s = len(powers)
-    n_transient = _count(n_transient, "n_transient", 0)
-    max_nfev = _count(max_nfev, "max_nfev", 1)
+    n_transient = count(n_transient, "n_transient", 0)
+    max_nfev = count(max_nfev, "max_nfev", 1)
     if not isinstance(estimate_x0, (bool, np.bool_)):
         raise DimensionError(f"estimate_x0: expected True or False, got {estimate_x0!r}")
     bad = _RESERVED.intersection(options)

@@ -44,6 +44,7 @@ from typing import Literal
 
 import numpy as np
 
+from .._validation import positive_float
 from ..exceptions import DimensionError, IdentificationError
 
 __all__ = ["IdentificationError", "Multisine", "multisine"]
@@ -56,16 +57,6 @@ def _positive_int(value: object, name: str, minimum: int, hint: str) -> int:
     if value < minimum:
         raise DimensionError(f"{name}: expected an integer >= {minimum}, got {value}; {hint}")
     return int(value)
-
-
-def _positive_float(value: object, name: str) -> float:
-    try:
-        out = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError) as exc:
-        raise IdentificationError(f"{name}: expected a positive number, got {value!r}") from exc
-    if not (math.isfinite(out) and out > 0):
-        raise IdentificationError(f"{name}: expected a positive finite number, got {value!r}")
-    return out
 
 
 @dataclass(frozen=True)
@@ -231,8 +222,8 @@ def multisine(N: int, *, fs: float = 1.0, f_min: float = 0.0, f_max: float | Non
     R = _positive_int(R, "R", 1, "ask for at least one realisation")
     P = _positive_int(P, "P", 1, "ask for at least one steady-state period")
     n_transient = _positive_int(n_transient, "n_transient", 0, "use 0 for no transient periods")
-    fs = _positive_float(fs, "fs")
-    rms = _positive_float(rms, "rms")
+    fs = positive_float(fs, "fs", error=IdentificationError)
+    rms = positive_float(rms, "rms", error=IdentificationError)
     if kind not in ("odd", "full"):
         raise IdentificationError(f"kind: expected 'odd' or 'full', got {kind!r}")
     if kind == "odd" and N % 2:

@@ -49,14 +49,13 @@ map", IEEE Control Systems Magazine 39(6) (2019) 28--99.
 from __future__ import annotations
 
 import ctypes
-import math
-import operator
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .._validation import count, finite_array, positive_float
 from ..exceptions import DimensionError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -230,47 +229,12 @@ def _resolve_backend(backend: str) -> ctypes.CDLL | None:
 
 
 # ------------------------------------------------------------------------------------------------ validation
-def _finite_matrix(value: Any, name: str, shape: tuple[int, ...], hint: str) -> np.ndarray:
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise DimensionError(f"{name}: expected a real array of shape {shape}, got {value!r}") from None
-    if arr.shape != shape:
-        raise DimensionError(f"{name}: expected shape {shape}, got {arr.shape}; {hint}")
-    if not np.all(np.isfinite(arr)):
-        raise DimensionError(f"{name}: every entry must be finite (found NaN or inf)")
-    arr.setflags(write=False)
-    return arr
-
-
-def _positive_float(value: Any, name: str) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise DimensionError(f"{name}: expected a positive number, got {value!r}") from None
-    if not (math.isfinite(out) and out > 0):
-        raise DimensionError(f"{name}: expected a positive finite number, got {value!r}")
-    return out
-
-
-def _count(value: Any, name: str, minimum: int) -> int:
-    if isinstance(value, (bool, np.bool_)):
-        raise DimensionError(f"{name}: expected an integer >= {minimum}, got {value!r}")
-    try:
-        out = operator.index(value)
-    except TypeError:
-        raise DimensionError(f"{name}: expected an integer >= {minimum}, got {value!r}") from None
-    if out < minimum:
-        raise DimensionError(f"{name}: expected an integer >= {minimum}, got {out}")
-    return int(out)
-
-
 def _powers(value: Any) -> tuple[int, ...]:
     if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
         raise DimensionError(f"zeta_powers: expected a non-empty sequence of integers >= 2, got {value!r}")
     out = []
     for p in value:
-        q = _count(p, "zeta_powers", 0)
+        q = count(p, "zeta_powers", 0)
         if q < 2:
             raise DimensionError(
                 f"zeta_powers: power {q} is not allowed; use p >= 2 (p = 1 would duplicate the linear "
@@ -363,13 +327,13 @@ class NLSSModel:
         nx = a.shape[0]
         powers = _powers(self.zeta_powers)
         set_ = object.__setattr__
-        set_(self, "A", _finite_matrix(a, "A", (nx, nx), ""))
-        set_(self, "B", _finite_matrix(self.B, "B", (nx,), "give B as a 1-D vector (e.g. B.ravel())"))
-        set_(self, "C", _finite_matrix(self.C, "C", (nx,), "give C as a 1-D vector (e.g. C.ravel())"))
-        set_(self, "E", _finite_matrix(self.E, "E", (nx, len(powers)),
+        set_(self, "A", finite_array(a, "A", (nx, nx), ""))
+        set_(self, "B", finite_array(self.B, "B", (nx,), "give B as a 1-D vector (e.g. B.ravel())"))
+        set_(self, "C", finite_array(self.C, "C", (nx,), "give C as a 1-D vector (e.g. C.ravel())"))
+        set_(self, "E", finite_array(self.E, "E", (nx, len(powers)),
                                        f"E needs one column per power in zeta_powers={powers}"))
         set_(self, "zeta_powers", powers)
-        ts = _positive_float(self.ts, "ts")
+        ts = positive_float(self.ts, "ts")
         set_(self, "ts", ts)
 
     # -------------------------------------------------------------------------------- sizes, invariants
@@ -410,7 +374,7 @@ class NLSSModel:
         return self._markov(k, self.E)
 
     def _markov(self, k: int, M: np.ndarray) -> np.ndarray:
-        k = _count(k, "k", 0)
+        k = count(k, "k", 0)
         out = np.empty((k, M.shape[1]))
         v = M.copy()
         for j in range(k):
@@ -456,7 +420,7 @@ class NLSSModel:
         >>> float(m2.A[0, 0]), float(m2.B[0]), round(float(m2.E[0, 0]), 6)
         (0.25, 1.5, 0.15)
         """
-        ts = _positive_float(ts, "ts")
+        ts = positive_float(ts, "ts")
         ratio = ts / self.ts
         if abs(ratio - 1.0) <= 1e-12:
             return self

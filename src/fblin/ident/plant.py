@@ -45,7 +45,8 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import DimensionError, SimulationError
-from .nlss import _as_input, _positive_float
+from .._validation import positive_float
+from .nlss import _as_input
 
 __all__ = ["duffing_response", "DUFFING_TABLE_1"]
 
@@ -120,7 +121,7 @@ def duffing_response(
     from ..systems.model_file import load_model
 
     U = _as_input(u, "u")
-    fs = _positive_float(fs, "fs")
+    fs = positive_float(fs, "fs")
     if snr_db is not None:
         try:
             snr_db = float(snr_db)

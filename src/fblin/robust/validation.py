@@ -57,6 +57,7 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
+from .._validation import positive_float
 from ..exceptions import DimensionError, RelativeDegreeError, SimulationError
 from ..symbolic.lie import lie_derivative
 from ..systems.affine import AffineSystem
@@ -201,16 +202,6 @@ def _params(system: AffineSystem, values: Mapping[str, float] | None, where: str
     return base
 
 
-def _positive(value: Any, where: str) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise DimensionError(f"{where}: expected a positive number, got {value!r}") from None
-    if not (math.isfinite(out) and out > 0):
-        raise DimensionError(f"{where}: expected a positive finite number, got {value!r}")
-    return out
-
-
 def closed_loop_run(system: AffineSystem, K: Any, params: Mapping[str, float] | None = None, x0: Any = None, *,
                     amplitude: float = 0.1, frequency: float = 0.1, t_end: float = 60.0,
                     threshold: float = CONVERGENCE_THRESHOLD, hold: float = 20.0, n_points: int = 1201,
@@ -283,15 +274,15 @@ def closed_loop_run(system: AffineSystem, K: Any, params: Mapping[str, float] | 
     a = float(amplitude)
     if not (math.isfinite(a) and a >= 0):
         raise DimensionError(f"amplitude: expected a finite number >= 0, got {amplitude!r}")
-    w = _positive(frequency, "frequency")
-    t_end = _positive(t_end, "t_end")
-    threshold = _positive(threshold, "threshold")
-    hold = _positive(hold, "hold")
+    w = positive_float(frequency, "frequency")
+    t_end = positive_float(t_end, "t_end")
+    threshold = positive_float(threshold, "threshold")
+    hold = positive_float(hold, "hold")
     if hold >= t_end:
         raise DimensionError(f"hold: must be shorter than t_end = {t_end}, got {hold}")
     if int(n_points) != n_points or n_points < 2:
         raise DimensionError(f"n_points: expected an integer >= 2, got {n_points!r}")
-    bound = _positive(divergence_bound, "divergence_bound")
+    bound = positive_float(divergence_bound, "divergence_bound")
 
     def signals(t: float, z: np.ndarray) -> tuple[float, float, float, float]:
         x, xk = z[:n], z[n:]
@@ -402,7 +393,7 @@ def monte_carlo(system: AffineSystem, K: Any, *, tolerance: Mapping[str, float],
     box = np.asarray(x0_box, dtype=float)
     if box.shape != (system.n,) or not np.all(np.isfinite(box)) or np.any(box < 0):
         raise DimensionError(f"x0_box: expected {system.n} finite half-widths >= 0 (one per state), got {x0_box!r}")
-    u_bound = _positive(u_bound, "u_bound")
+    u_bound = positive_float(u_bound, "u_bound")
     rng = np.random.default_rng(seed)
     runs = []
     for _ in range(int(n_runs)):

@@ -1,0 +1,67 @@
+"""Argument checks shared across the package: one wording for one mistake, the argument always named.
+
+Each check returns the cleaned value or raises ``error`` (default
+:class:`~fblin.exceptions.DimensionError`) with a message that says which argument, what was
+expected and what was received.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+from typing import Any
+
+import numpy as np
+
+from .exceptions import DimensionError
+
+__all__ = ["positive_float", "count", "finite_array"]
+
+
+def positive_float(value: Any, name: str, *, error: type[Exception] = DimensionError, hint: str = "") -> float:
+    """``value`` as a positive finite float.
+
+    Examples
+    --------
+    >>> positive_float("2.5", "ts")
+    2.5
+    >>> positive_float(0, "ts")
+    Traceback (most recent call last):
+    ...
+    fblin.exceptions.DimensionError: ts: expected a positive finite number, got 0
+    """
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise error(f"{name}: expected a positive number, got {value!r}") from None
+    if not (math.isfinite(out) and out > 0.0):
+        raise error(f"{name}: expected a positive finite number, got {value!r}{hint}")
+    return out
+
+
+def count(value: Any, name: str, minimum: int, *, error: type[Exception] = DimensionError) -> int:
+    """``value`` as an integer ``>= minimum`` (bools refused, NumPy integers accepted)."""
+    if isinstance(value, (bool, np.bool_)):
+        raise error(f"{name}: expected an integer >= {minimum}, got {value!r}")
+    try:
+        out = operator.index(value)
+    except TypeError:
+        raise error(f"{name}: expected an integer >= {minimum}, got {value!r}") from None
+    if out < minimum:
+        raise error(f"{name}: expected an integer >= {minimum}, got {out}")
+    return int(out)
+
+
+def finite_array(value: Any, name: str, shape: tuple[int, ...], hint: str = "", *, read_only: bool = True) -> np.ndarray:
+    """``value`` as a float array of exactly ``shape`` with finite entries (a read-only copy by default)."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise DimensionError(f"{name}: expected a real array of shape {shape}, got {value!r}") from None
+    if arr.shape != shape:
+        raise DimensionError(f"{name}: expected shape {shape}, got {arr.shape}" + (f"; {hint}" if hint else ""))
+    if not np.all(np.isfinite(arr)):
+        raise DimensionError(f"{name}: every entry must be finite (found NaN or inf)")
+    if read_only:
+        arr.setflags(write=False)
+    return arr
