@@ -377,7 +377,7 @@ def io_linearizing(system: AffineSystem, *, poles: Any = None, omega_n: Any = No
     if (omega_n is None) != (zeta is None):
         raise DimensionError("omega_n, zeta: give both (v = -omega_n^2 xi1 - 2 zeta omega_n xi2)")
     r = vector_relative_degree(system)
-    N, m = sum(r), system.m
+    m = system.m
     A_ch, B_ch = _chain_matrices(r)
     outer_sys, nc, discrete, K = None, 0, False, None
     if outer is None:

@@ -278,7 +278,7 @@ def _vector(dyn: Mapping[str, Any], key: str, length: int | None, symbols, where
         raise where.error(label, "a non-empty array of expressions", _show(value), f'write e.g. {key} = ["x2", "-x1"]')
     if length is not None and len(value) != length:
         raise where.error(label, f"{length} entries (one per state)", f"{len(value)}",
-                          f"give one expression per state, in the order of [system] states")
+                          "give one expression per state, in the order of [system] states")
     return [_expr(e, symbols, f"{label}[{i}]", where) for i, e in enumerate(value)]
 
 
