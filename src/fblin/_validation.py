@@ -15,7 +15,7 @@ import numpy as np
 
 from .exceptions import DimensionError
 
-__all__ = ["positive_float", "count", "finite_array"]
+__all__ = ["positive_float", "finite_float", "count", "finite_array"]
 
 
 def positive_float(value: Any, name: str, *, error: type[Exception] = DimensionError, hint: str = "") -> float:
@@ -36,6 +36,17 @@ def positive_float(value: Any, name: str, *, error: type[Exception] = DimensionE
         raise error(f"{name}: expected a positive number, got {value!r}") from None
     if not (math.isfinite(out) and out > 0.0):
         raise error(f"{name}: expected a positive finite number, got {value!r}{hint}")
+    return out
+
+
+def finite_float(value: Any, name: str) -> float:
+    """``value`` as a finite float (any sign)."""
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise DimensionError(f"{name}: expected a number, got {value!r}") from None
+    if not math.isfinite(out):
+        raise DimensionError(f"{name}: expected a finite number, got {value!r}")
     return out
 
 

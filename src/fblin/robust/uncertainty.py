@@ -37,6 +37,7 @@ from typing import Any
 
 import sympy as sp
 
+from .._validation import finite_float
 from ..exceptions import DimensionError, FblinError, RelativeDegreeError
 from ..symbolic.generic import generic_rank
 from ..symbolic.relative_degree import relative_degree
@@ -57,16 +58,6 @@ def tidy(expr: sp.Expr) -> sp.Expr:
     except (sp.PolynomialError, NotImplementedError):
         return expanded
     return cancelled if sp.count_ops(cancelled) < sp.count_ops(expanded) else expanded
-
-
-def _finite(value: Any, where: str) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise DimensionError(f"{where}: expected a number, got {value!r}") from None
-    if out != out or out in (float("inf"), float("-inf")):
-        raise DimensionError(f"{where}: expected a finite number, got {value!r}")
-    return out
 
 
 def _exact(value: float) -> sp.Expr:
@@ -194,11 +185,11 @@ class UncertainSystem:
         if not tol:
             raise DimensionError("tolerance: name at least one uncertain parameter, e.g. {'m': 0.1}")
         values = dict(system.params)
-        values.update({s: _finite(v, f"nominal[{s.name!r}]") for s, v in
+        values.update({s: finite_float(v, f"nominal[{s.name!r}]") for s, v in
                        _by_name(self.nominal if self.nominal is not None else {}, known, "nominal").items()})
         radius = []
         for sym, t in tol.items():
-            t = _finite(t, f"tolerance[{sym.name!r}]")
+            t = finite_float(t, f"tolerance[{sym.name!r}]")
             if t < 0:
                 raise DimensionError(f"tolerance[{sym.name!r}]: expected a value >= 0, got {t}")
             if sym not in values:

@@ -13,6 +13,7 @@ from typing import Any
 
 import sympy as sp
 
+from .._validation import finite_float
 from ..exceptions import DimensionError, NotInputAffineError
 from .expressions import parse_expression
 from .symbols import as_symbols, make_symbol
@@ -268,7 +269,7 @@ class AffineSystem:
                         f"subs: {name!r} is not a parameter of this system; "
                         f"parameters are {sorted(by_name)}"
                     )
-                mapping[by_name[name]] = _as_float(val, f"subs[{name!r}]")
+                mapping[by_name[name]] = finite_float(val, f"subs[{name!r}]")
         mapping = {k: _as_number(v) for k, v in mapping.items()}
         remaining = {k: v for k, v in self.params.items() if k not in mapping}
         return AffineSystem(
@@ -340,16 +341,6 @@ def _as_number(value: float) -> sp.Expr:
     return sp.Integer(int(value)) if float(value).is_integer() else sp.Float(value)
 
 
-def _as_float(value: Any, where: str) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise DimensionError(f"{where}: expected a number, got {value!r}") from None
-    if out != out or out in (float("inf"), float("-inf")):
-        raise DimensionError(f"{where}: expected a finite number, got {value!r}")
-    return out
-
-
 def _param_symbols(params: Mapping[Any, float] | None) -> tuple[sp.Symbol, ...]:
     if not params:
         return ()
@@ -373,5 +364,5 @@ def _param_values(params, fm, gm, hm, xs) -> dict[sp.Symbol, float]:
         if name in state_names:
             raise DimensionError(f"params: {name!r} is a state, not a parameter")
         sym = by_name.get(name, key if isinstance(key, sp.Symbol) else make_symbol(name, where="params"))
-        out[sym] = _as_float(val, f"params[{name!r}]")
+        out[sym] = finite_float(val, f"params[{name!r}]")
     return out
