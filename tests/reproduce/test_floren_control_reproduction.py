@@ -50,9 +50,13 @@ REPRODUCED = (
     "Fig 10: the classical law degrades as alpha grows",
     "Fig 10: the proposed controller stays consistent",
 )
-#: at the paper's scale (10 x 5 periods) the noise estimate is sharp enough to show Table B.3's even
-#: residue: median +7.1 dB above the noise, beyond the 6 dB of "almost coincident"
-REPRODUCED_FULL = tuple(name for name in REPRODUCED if name != "Fig 8: even distortions close to the noise floor")
+#: at the paper's scale two claims miss their stated margins, and the command says so:
+#: - Fig 8 even distortions: the sharper noise estimate (10 x 5 periods) shows Table B.3's even residue,
+#:   median +7.1 dB above the noise, beyond the 6 dB of "almost coincident";
+#: - Fig 10 consistency: with 40 s periods the proposed loop reaches -130 dB at alpha = 0 and -109 dB at
+#:   0.3 (a 21 dB spread, beyond 6 dB, yet at least 84 dB below the classical law at every alpha).
+REPRODUCED_FULL = tuple(name for name in REPRODUCED if name not in (
+    "Fig 8: even distortions close to the noise floor", "Fig 10: the proposed controller stays consistent"))
 
 
 def test_quick_claims(quick: Reproduction) -> None:
