@@ -4,10 +4,11 @@ The quick run is checked in the default run (every claim at a reduced scale: 2 r
 for Fig 8, one for each other Table 2 case, two perturbation levels for Fig 10); the paper-scale
 run is marked slow.
 
-One claim is not reproducible and is reported as such by the command (exit code 1): §5, because
-Table B.4 as printed is non-minimum phase and the tracking law diverges on it.  At the paper's scale
-the even distortions of Fig 8 also stay 7 dB above the noise (Table B.3's quadratic column).  The
-tests check that the other claims hold and that every claim reports its measurement.
+Two claims are not reproduced and are reported as such by the command (exit code 1): §5, because
+Table B.4 as printed is non-minimum phase and the tracking law diverges on it, and Fig 10's
+"consistent" (see NOT_REPRODUCED).  At the paper's scale the even distortions of Fig 8 also stay
+7 dB above the noise (Table B.3's quadratic column).  The tests check that the other claims hold
+and that every claim reports its measurement.
 """
 
 from __future__ import annotations
@@ -48,22 +49,22 @@ REPRODUCED = (
     "Fig 9: largest input increments at the start of each outer period",
     "Fig 10: at alpha = 0 the classical law leaves more distortion",
     "Fig 10: the classical law degrades as alpha grows",
-    "Fig 10: the proposed controller stays consistent",
 )
-#: at the paper's scale two claims miss their stated margins, and the command says so:
-#: - Fig 8 even distortions: the sharper noise estimate (10 x 5 periods) shows Table B.3's even residue,
-#:   median +7.1 dB above the noise, beyond the 6 dB of "almost coincident";
-#: - Fig 10 consistency: with 40 s periods the proposed loop reaches -130 dB at alpha = 0 and -109 dB at
-#:   0.3 (a 21 dB spread, beyond 6 dB, yet at least 84 dB below the classical law at every alpha).
-REPRODUCED_FULL = tuple(name for name in REPRODUCED if name not in (
-    "Fig 8: even distortions close to the noise floor", "Fig 10: the proposed controller stays consistent"))
+#: reported but not reproduced at either scale: "the proposed controller stays consistent" -- with the
+#: identified model the loop reaches -132 dB at alpha = 0 and -113 dB at 0.3 (quick; -130 / -109 dB at the
+#: paper's scale): a 19-21 dB spread, beyond the 6 dB margin, although at least 70 dB below the classical law
+NOT_REPRODUCED = ("Fig 10: the proposed controller stays consistent",
+                  "§5: beam model in simulation tracks its linear reference")
+#: at the paper's scale the sharper noise estimate (10 x 5 periods) shows Table B.3's even residue in
+#: Fig 8: median +7.1 dB above the noise, beyond the 6 dB of "almost coincident"
+REPRODUCED_FULL = tuple(name for name in REPRODUCED if name != "Fig 8: even distortions close to the noise floor")
 
 
 def test_quick_claims(quick: Reproduction) -> None:
     verdict = {c.name: c for c in quick.claims}
     failed = [str(verdict[name]) for name in REPRODUCED if not verdict[name].passed]
     assert not failed, failed
-    assert len(quick.claims) == len(REPRODUCED) + 1  # and §5, not reproducible from the printed Table B.4
+    assert {c.name for c in quick.claims} == set(REPRODUCED) | set(NOT_REPRODUCED)
     for c in quick.claims:  # every claim, held or not, reports what was measured
         assert any(ch.isdigit() for ch in c.detail), c
 

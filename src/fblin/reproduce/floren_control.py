@@ -57,7 +57,8 @@ Scale
     per case), Fig 10 on :data:`FIG10_ALPHAS` with 25 analyses (realisations of one transient and
     two steady periods) each.  Quick: Fig 8 on 2 realisations x (1 + 2) periods; the other Table 2
     cases on one realisation of 1000-point periods; Fig 10 on 2 realisations of 1000-point
-    periods for :math:`\alpha \in \{0, 0.3\}`.
+    periods (4 transient periods: 40 s, as the full run's one 4000-point period) for
+    :math:`\alpha \in \{0, 0.3\}`.
 
 References
 ----------
@@ -102,7 +103,9 @@ PAPER_TABLE_2 = {"complete": (3.82e-4, 0.000581, 0.0298), "incomplete": (4.14e-4
 _SCALE = {False: (10, 5, N_PERIOD), True: (2, 2, N_PERIOD)}
 #: (records, points a period) of the incomplete-model and extrapolation runs
 _TABLE2_SCALE = {False: (10, N_PERIOD), True: (1, 1000)}
-_FIG10 = {False: (FIG10_ALPHAS, 25, 2, N_PERIOD), True: ((0.0, 0.3), 2, 2, 1000)}
+#: (alphas, analyses, P, N, transient periods): the transient spans 40 s in both, the settling time of
+#: the controlled loop (with 10 s the quick run read a -64 dB leakage floor instead of -132 dB)
+_FIG10 = {False: (FIG10_ALPHAS, 25, 2, N_PERIOD, 1), True: ((0.0, 0.3), 2, 2, 1000, 4)}
 #: (R, P, N) of the identification that gives Fig 10's model (floren_ident.identify; ~1 % validation error)
 _FIG10_IDENT = {False: (6, 3, 40000), True: (4, 2, 40000)}
 
@@ -168,10 +171,10 @@ def closed_loop_job(spec: dict[str, Any]) -> dict[str, Any]:
 
 
 # ------------------------------------------------------------------------------------------- experiments
-def _excitation(R: int, P: int, N: int, rms: float, seed: int = 6) -> Any:
+def _excitation(R: int, P: int, N: int, rms: float, seed: int = 6, n_transient: int = 1) -> Any:
     from fblin.ident import multisine
 
-    return multisine(N, fs=FS_OUT, rms=rms, kind="odd", n_f=4, R=R, P=P, n_transient=1, seed=seed)
+    return multisine(N, fs=FS_OUT, rms=rms, kind="odd", n_f=4, R=R, P=P, n_transient=n_transient, seed=seed)
 
 
 def _open_loop(u: np.ndarray) -> np.ndarray:
@@ -187,10 +190,11 @@ def _open_loop_record(u: np.ndarray) -> np.ndarray:
     return duffing_response(u, fs=FS_OUT, snr_db=None)
 
 
-def _analysis(ms: Any, y: np.ndarray, N: int) -> Any:
+def _analysis(ms: Any, y: np.ndarray, N: int, n_transient: int = 1) -> Any:
     from fblin.ident import distortion_analysis, steady_state_periods
 
-    return distortion_analysis(steady_state_periods(ms.u, N, n_transient=1), steady_state_periods(y, N, n_transient=1),
+    return distortion_analysis(steady_state_periods(ms.u, N, n_transient=n_transient),
+                               steady_state_periods(y, N, n_transient=n_transient),
                                fs=FS_OUT, excited=ms.excited, odd_detection=ms.odd_detection)
 
 
@@ -331,10 +335,10 @@ def _fig10(out_dir: Path, quick: bool, executor: Executor | None) -> tuple[list[
     from fblin.plotting.datadriven import robustness_figure
     from fblin.reproduce.floren_ident import identify
 
-    alphas, n_an, P, N = _FIG10[quick]
+    alphas, n_an, P, N, n_tr = _FIG10[quick]
     ident = identify(*_FIG10_IDENT[quick], workers=2)
     models = {"proposed": ident["model"], "proposed, Table B.3": "complete"}
-    ms = _excitation(n_an, P, N, RMS, seed=10)
+    ms = _excitation(n_an, P, N, RMS, seed=10, n_transient=n_tr)
     rng = np.random.default_rng(26)
     specs, keys = [], []
     for a in alphas:
@@ -344,7 +348,7 @@ def _fig10(out_dir: Path, quick: bool, executor: Executor | None) -> tuple[list[
             for r in range(n_an):
                 specs.append({"v": ms.u[r], "controller": "classical" if method == "classical" else "proposed",
                               "model": models.get(method, "complete"), "plant_params": params[r], "noise_std": 0.0,
-                              "seed": r, "skip": N})
+                              "seed": r, "skip": N * n_tr})
                 keys.append((a, method))
     outs = parallel_map(closed_loop_job, specs, executor=executor, desc="Fig 10 runs")
     level: dict[str, dict[float, float]] = {}
@@ -358,7 +362,7 @@ def _fig10(out_dir: Path, quick: bool, executor: Executor | None) -> tuple[list[
         if len(ok_rows) < len(rows):
             level.setdefault(method, {})[a] = math.inf
             continue
-        da = _analysis(ms, np.vstack(ok_rows), N)
+        da = _analysis(ms, np.vstack(ok_rows), N, n_tr)
         if method != "proposed, Table B.3":
             spectra[(a, method)] = da
         level.setdefault(method, {})[a] = _combined_rel(da)
@@ -382,7 +386,7 @@ def _fig10(out_dir: Path, quick: bool, executor: Executor | None) -> tuple[list[
               f"error {100 * ident['err']['nonlinear']:.2f} %; accept spread <= {FIG10_CONSISTENT_DB:g} dB); "
               f"with Table B.3 as printed: {b3_txt}; failed runs {failed}"),
     ]
-    return claims, {"alphas": list(alphas), "analyses_per_alpha": n_an, "scale_PN": [P, N],
+    return claims, {"alphas": list(alphas), "analyses_per_alpha": n_an, "scale_PN_transient": [P, N, n_tr],
                     "combined_rel_db": {"classical": cl.tolist(), "proposed": pr.tolist(),
                                         "proposed_table_b3": {str(a): v for a, v in b3.items()}},
                     "identified_model_validation_error": ident["err"], "failed_runs": failed}, path
