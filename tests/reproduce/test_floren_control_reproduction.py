@@ -95,3 +95,24 @@ def test_paper_scale(tmp_path: Path) -> None:
     verdict = {c.name: c for c in rep.claims}
     failed = [str(verdict[name]) for name in REPRODUCED_FULL if not verdict[name].passed]
     assert not failed, failed
+
+
+def test_fig10_jobs_run_on_a_dask_cluster() -> None:
+    # Fig 10's runs go through any concurrent.futures-style executor: a local Dask cluster gives the
+    # same numbers as the in-process run (the job is deterministic: noise-free, seeded)
+    distributed = pytest.importorskip("distributed")
+    import numpy as np
+
+    from fblin.parallel import parallel_map
+    from fblin.reproduce.floren_control import closed_loop_job
+
+    v = 0.1 * np.sin(2 * np.pi * 3.0 * np.arange(100) * 0.01)
+    specs = [{"v": v, "controller": c, "model": "complete", "plant_params": {"k_c": 1.1e8}, "noise_std": 0.0,
+              "seed": 0, "skip": 50} for c in ("classical", "proposed")]
+    local = parallel_map(closed_loop_job, specs, workers=1, progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl, \
+            distributed.Client(cl) as client:
+        remote = parallel_map(closed_loop_job, specs, executor=client.get_executor(), progress=False)
+    for a, b in zip(local, remote):
+        np.testing.assert_array_equal(a["y_outer"], b["y_outer"])
+        assert a["rms_y"] == b["rms_y"]
