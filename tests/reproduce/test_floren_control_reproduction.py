@@ -49,6 +49,7 @@ REPRODUCED = (
     "Fig 9: largest input increments at the start of each outer period",
     "Fig 10: at alpha = 0 the classical law leaves more distortion",
     "Fig 10: the classical law degrades as alpha grows",
+    "§5 (our correction of Table B.4, B(3,1) -> -1.750e-3): tracks its reference",
 )
 #: reported but not reproduced at either scale: "the proposed controller stays consistent" -- with the
 #: identified model the loop reaches -132 dB at alpha = 0 and -113 dB at 0.3 (quick; -130 / -109 dB at the
@@ -73,11 +74,25 @@ def test_table_b4_as_printed_is_non_minimum_phase() -> None:
     # the reason the §5 claim cannot be reproduced: a real zero outside the unit circle (1.33 at
     # ts = 1/1024 s), independent of the controller
     import control
+    import numpy as np
 
     from fblin.ident import NLSSModel
 
-    zeros = control.zeros(NLSSModel.floren_table_b4().linear_part())
+    b4 = NLSSModel.floren_table_b4()
+    zeros = control.zeros(b4.linear_part())
     assert any(abs(z.imag) < 1e-9 and z.real > 1.2 for z in zeros), zeros
+    # the one single sign change of A, B or C that makes it minimum phase (and stable) is B(3,1)
+    fixes = []
+    for name in ("A", "B", "C"):
+        for idx in np.ndindex(getattr(b4, name).shape):
+            mats = {"A": b4.A.copy(), "B": b4.B.copy(), "C": b4.C.copy()}
+            mats[name][idx] *= -1
+            if np.max(np.abs(np.linalg.eigvals(mats["A"]))) >= 1:
+                continue
+            z = control.zeros(control.ss(mats["A"], mats["B"][:, None], mats["C"][None, :], 0, dt=b4.ts))
+            if np.all(np.abs(z) < 1):
+                fixes.append((name, idx))
+    assert fixes == [("B", (2,))]
 
 
 def test_table_2_orders_of_magnitude(quick: Reproduction) -> None:

@@ -50,7 +50,11 @@ Claims
       :math:`Q = 3\cdot10^8`, :math:`R_\Delta = 1`, :math:`R_{UKF} = 3.39\cdot10^{-15}`,
       :math:`Q_{UKF} = 10R_{UKF}I_4`, noise :math:`\sigma = \sqrt{R_{UKF}}`, a 0.02 V sine at
       2 Hz: tracking error (:math:`y - y_{ref}`, % of RMS output) below the 1.05 % the paper
-      measured on the real beam.
+      measured on the real beam.  Table B.4 as printed is non-minimum phase (a real zero at 1.33)
+      and the loop diverges; the same run with the sign of :math:`B(3,1)` flipped -- the only
+      single sign change that makes the table minimum phase, and one that gives :math:`CB` the
+      sign of the DC gain as a collocated pair requires -- is a separate claim, labelled as our
+      correction.
 
 Scale
     Full: Fig 8 and Table 2 on 10 realisations x (1 + 5) periods each (2.4 million inner steps
@@ -392,18 +396,17 @@ def _fig10(out_dir: Path, quick: bool, executor: Executor | None) -> tuple[list[
                     "identified_model_validation_error": ident["err"], "failed_runs": failed}, path
 
 
-def _beam() -> tuple[Claim, dict[str, Any]]:
+def _beam_loop(plant: Any) -> dict[str, Any]:
+    """The §5 loop on the discrete beam model ``plant`` itself; tracking statistics or the divergence step."""
     from fblin.datadriven import LinearizingController, ResampledModelWarning
     from fblin.estimation import UKF
-    from fblin.ident import NLSSModel
 
-    plant = NLSSModel.floren_table_b4()
     b = BEAM
     inner = plant.resample(b["t_in"])
     q = b["q_factor"] * b["R_ukf"] * np.eye(plant.nx)
     ukf = UKF(inner, Q=q, R=b["R_ukf"], x0=np.zeros(plant.nx), P0=q)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ResampledModelWarning)  # expected: 1/1024 s -> 1/512 s, reported below
+        warnings.simplefilter("ignore", ResampledModelWarning)  # expected: 1/1024 s -> 1/512 s, stated in the claim
         ctrl = LinearizingController(plant, t_out=b["t_out"], t_in=b["t_in"], Q=b["Q"], R_delta=b["R_delta"],
                                      estimator=ukf)
     ratio = int(round(b["t_out"] / b["t_in"]))
@@ -415,14 +418,15 @@ def _beam() -> tuple[Claim, dict[str, Any]]:
     K = J * ratio
     y, y_ref, y_hat = np.full(K, math.nan), np.full(K, math.nan), np.full(K, math.nan)
     x, state = np.zeros(plant.nx), ctrl.init()
-    diverged_at = None
+    out: dict[str, Any] = {"diverged_at_step": None,
+                           "zeros_inner_rate_re_im": [[z.real, z.imag] for z in _zeros(ctrl.model)]}
     for k in range(K):
         y[k] = plant.C @ x
         try:
             u, state = ctrl.step(state, y[k] + sigma * rng.standard_normal(), v[k // ratio])
         except (SimulationError, DimensionError):
-            diverged_at = k
-            break
+            out["diverged_at_step"] = k
+            return out
         sig = ctrl.signals(state)
         y_hat[k] = sig["y_hat"]
         if k + 1 < K:
@@ -430,31 +434,48 @@ def _beam() -> tuple[Claim, dict[str, Any]]:
         for _ in range(sub):
             x = plant.A @ x + plant.B * u + plant.E @ plant.zeta(plant.C @ x)
         if not np.all(np.isfinite(x)) or np.max(np.abs(x)) > 1e3:
-            diverged_at = k
-            break
-    zeros = _zeros(ctrl.model)
-    pairs = lambda zs: [[z.real, z.imag] for z in zs]  # noqa: E731  (JSON has no complex numbers)
-    metrics: dict[str, Any] = {**b, "zeros_inner_rate_re_im": pairs(zeros), "zeros_model_rate_re_im": pairs(_zeros(plant)),
-                               "diverged_at_step": diverged_at}
-    if diverged_at is not None:
-        nmp = [z for z in zeros if abs(z) > 1]
-        return (Claim("§5: beam model in simulation tracks its linear reference", False,
-                      f"the loop diverges at inner step {diverged_at} ({diverged_at * b['t_in']:.3f} s): Table B.4 as "
-                      f"printed has a linear part with zero(s) {np.round(nmp, 4).tolist()} outside the unit circle at "
-                      f"t_in = 1/512 s (and {np.round([z for z in _zeros(plant) if abs(z) > 1], 4).tolist()} at "
-                      f"1/1024 s; rounding of the printed digits does not move them inside), which the short-horizon "
-                      f"tracking law inverts; the paper's 1.05 % on the real beam cannot be reproduced from the "
-                      f"printed table"), metrics)
+            out["diverged_at_step"] = k
+            return out
     keep = slice(K // 2, K)  # the second half: past the start-up transient
     rms_y = float(np.sqrt(np.mean(y[keep] ** 2)))
-    track = float(np.sqrt(np.mean((y[keep] - y_ref[keep]) ** 2))) / rms_y
-    track_f = float(np.sqrt(np.mean((y_hat[keep] - y_ref[keep]) ** 2))) / rms_y
-    ok = bool(np.isfinite(track) and track <= 0.0105)
-    metrics.update({"rms_y": rms_y, "track_rel": track, "track_filtered_rel": track_f})
-    return (Claim("§5: beam model in simulation tracks its linear reference", ok,
-                  f"tracking error |y - y_ref| {100 * track:.3f} % (filtered {100 * track_f:.4f} %) of the RMS output "
-                  f"{rms_y:.3g} m over the last {b['seconds'] / 2:g} s; controller model resampled 1/1024 -> 1/512 s "
-                  f"(accept <= 1.05 %, the paper's measurement on the real beam)"), metrics)
+    out.update({"rms_y": rms_y, "track_rel": float(np.sqrt(np.mean((y[keep] - y_ref[keep]) ** 2))) / rms_y,
+                "track_filtered_rel": float(np.sqrt(np.mean((y_hat[keep] - y_ref[keep]) ** 2))) / rms_y})
+    return out
+
+
+def _beam() -> tuple[list[Claim], dict[str, Any]]:
+    from fblin.ident import NLSSModel
+
+    b = BEAM
+    printed = NLSSModel.floren_table_b4()
+    B = printed.B.copy()
+    B[2] = -B[2]
+    flipped = NLSSModel(A=printed.A, B=B, C=printed.C, E=printed.E, zeta_powers=printed.zeta_powers, ts=printed.ts)
+    runs = {"printed": _beam_loop(printed), "b31_flipped": _beam_loop(flipped)}
+    nmp = lambda m: [complex(round(z.real, 4), round(z.imag, 4)) for z in _zeros(m) if abs(z) > 1]  # noqa: E731
+    claims = []
+    for key, model, name, what in (
+            ("printed", printed, "§5: beam model in simulation tracks its linear reference", "Table B.4 as printed"),
+            ("b31_flipped", flipped, "§5 (our correction of Table B.4, B(3,1) -> -1.750e-3): tracks its reference",
+             "Table B.4 with the sign of B(3,1) flipped (the one single sign change that makes it minimum "
+             "phase; it also gives CB the sign of the DC gain, as a collocated actuator-sensor pair must)")):
+        r = runs[key]
+        if r["diverged_at_step"] is not None:
+            k = r["diverged_at_step"]
+            claims.append(Claim(name, False,
+                                f"{what}: the loop diverges at inner step {k} ({k * b['t_in']:.3f} s); its linear part "
+                                f"has zero(s) {nmp(model)} outside the unit circle at 1/1024 s (rounding of the "
+                                f"printed digits does not move them inside), which the short-horizon tracking law "
+                                f"inverts; the paper's 1.05 % on the real beam is not reproducible from it"))
+        else:
+            ok = bool(np.isfinite(r["track_rel"]) and r["track_rel"] <= 0.0105)
+            claims.append(Claim(name, ok,
+                                f"{what}: tracking error |y - y_ref| {100 * r['track_rel']:.4f} % (filtered "
+                                f"{100 * r['track_filtered_rel']:.4f} %) of the RMS output {r['rms_y']:.3g} m over the "
+                                f"last {b['seconds'] / 2:g} s, controller model resampled 1/1024 -> 1/512 s (accept "
+                                f"<= 1.05 %, the paper's measurement on the real beam)"))
+    cb = {k: float(m.C @ m.B) for k, m in (("printed", printed), ("b31_flipped", flipped))}
+    return claims, {**b, "runs": runs, "CB": cb}
 
 
 def _zeros(model: Any) -> list[complex]:
@@ -471,7 +492,7 @@ def run(out_dir: str | Path, *, quick: bool = False, executor: Executor | None =
     c9, m9, p9 = _fig9(out, first, _SCALE[quick][2])
     c10, m10, p10 = _fig10(out, quick, executor)
     c5, m5 = _beam()
-    claims = tuple(c8 + [c9] + c10 + [c5])
+    claims = tuple(c8 + [c9] + c10 + c5)
     metrics = {"quick": quick, "fig8_table2": m8, "fig9": m9, "fig10": m10, "section5": m5}
     write_metrics(out, "floren-control", metrics, claims)
     return Reproduction(name="floren-control", out_dir=out, claims=claims, metrics=metrics,
