@@ -22,7 +22,8 @@ Claims
       the residual distortions near 3.8 and 7.6 Hz are about 50 dB below the output -- the
       largest detection line in each of :data:`RESIDUAL_BANDS` against the output's peak
       (largest response line), accepted in :math:`-50 \pm 10` dB; the reduction against Fig. 6
-      (same lines, same excitation, open loop) is reported.
+      (same lines, same excitation, open loop) is reported.  The same experiment is also run with
+      the model that the §4.2 chain identifies from data (see Fig 10) and reported beside it.
     * **Table 2**: tracking error (:math:`C\hat x - y_{ref}`) and UKF error
       (:math:`C\hat x - y_{true}`) as RMS and % of the RMS measured output, for the complete
       model, the incomplete one (first column of E zeroed, Fig. 11) and extrapolation (0.22 N
@@ -111,7 +112,7 @@ _TABLE2_SCALE = {False: (10, N_PERIOD), True: (1, 1000)}
 #: the controlled loop (with 10 s the quick run read a -64 dB leakage floor instead of -132 dB)
 _FIG10 = {False: (FIG10_ALPHAS, 25, 2, N_PERIOD, 1), True: ((0.0, 0.3), 2, 2, 1000, 4)}
 #: (R, P, N) of the identification that gives Fig 10's model (floren_ident.identify; ~1 % validation error)
-_FIG10_IDENT = {False: (6, 3, 40000), True: (4, 2, 40000)}
+_IDENT_SCALE = {False: (6, 3, 40000), True: (4, 2, 40000)}
 
 
 # ------------------------------------------------------------------------------------------- controllers
@@ -245,7 +246,8 @@ def _perturbed(alpha: float, rng: np.random.Generator) -> dict[str, float]:
 
 
 # ------------------------------------------------------------------------------------------- parts
-def _fig8_table2(out_dir: Path, quick: bool) -> tuple[list[Claim], dict[str, Any], list[Path], dict[str, Any]]:
+def _fig8_table2(out_dir: Path, quick: bool, identified: Any) -> tuple[list[Claim], dict[str, Any], list[Path],
+                                                                     dict[str, Any]]:
     from fblin.parallel import parallel_map
     from fblin.plotting.distortion import distortion_figure
 
@@ -263,6 +265,10 @@ def _fig8_table2(out_dir: Path, quick: bool) -> tuple[list[Claim], dict[str, Any
         first = len(specs)
         specs += _specs(ms, n_per, controller="proposed", model=model, noise=sigma, keep_first=case == "complete")
         runs[case] = {"ms": ms, "N": n_per, "da_ol": da_ol, "sigma": sigma, "slice": slice(first, len(specs))}
+        if case == "complete":  # the same experiment with the model identified from data, for comparison
+            first = len(specs)
+            specs += _specs(ms, n_per, controller="proposed", model=identified, noise=sigma)
+            runs["identified"] = {"ms": ms, "N": n_per, "sigma": sigma, "slice": slice(first, len(specs))}
     outs = parallel_map(closed_loop_job, specs, desc="closed loop (Fig 8, Table 2)")
     for run in runs.values():
         run["recs"] = outs[run["slice"]]
@@ -274,13 +280,17 @@ def _fig8_table2(out_dir: Path, quick: bool) -> tuple[list[Claim], dict[str, Any
     reduction = {k: residual_ol[k] - residual[k] for k in residual}
     ok_res = all(abs(v - RESIDUAL_TARGET_DB) <= RESIDUAL_TOL_DB for v in residual.values())
     table: dict[str, dict[str, float]] = {}
-    for case, run in runs.items():
-        recs = run["recs"]
+    for case in ("complete", "incomplete", "extrapolated", "identified"):
+        recs = runs[case]["recs"]
         rms_y = float(np.sqrt(np.mean([r["rms_y"] ** 2 for r in recs])))
         tr = float(np.sqrt(np.mean([r["rms_track"] ** 2 for r in recs])))
         uk = float(np.sqrt(np.mean([r["rms_ukf"] ** 2 for r in recs])))
         table[case] = {"rms_y": rms_y, "rms_track": tr, "rms_ukf": uk, "track_pct": 100 * tr / rms_y,
                        "ukf_pct": 100 * uk / rms_y, "all_succeeded": all(r["success"] for r in recs)}
+    ident_row = table.pop("identified")
+    da_id = runs["identified"]["da"]
+    floor_id = {kind: _median_above_noise(da_id, kind) for kind in ("odd", "even")}
+    residual_id = {k: _peak_rel(da_id, b) for k, b in RESIDUAL_BANDS.items()}
     ok_track = all(t["track_pct"] <= 100 * TRACK_MAX and t["all_succeeded"] for t in table.values())
     ukf_ratio = table["incomplete"]["ukf_pct"] / table["complete"]["ukf_pct"]
     ok_ukf = ukf_ratio >= 1.5
@@ -297,7 +307,8 @@ def _fig8_table2(out_dir: Path, quick: bool) -> tuple[list[Claim], dict[str, Any
     claims = [
         *(Claim(f"Fig 8: {kind} distortions close to the noise floor", bool(floor[kind] <= FLOOR_MARGIN_DB),
                 f"median level of the {kind} detection lines in {BAND[0]:g}-{BAND[1]:g} Hz above the median noise "
-                f"level: {floor[kind]:+.1f} dB (accept <= {FLOOR_MARGIN_DB:g} dB)") for kind in ("odd", "even")),
+                f"level: {floor[kind]:+.1f} dB (accept <= {FLOOR_MARGIN_DB:g} dB; with the model identified from "
+                f"data instead of Table B.3: {floor_id[kind]:+.1f} dB)") for kind in ("odd", "even")),
         Claim("Fig 8: residual distortions near 3.8 and 7.6 Hz ~50 dB below the output", bool(ok_res),
               ", ".join(f"{k}: {v:.1f} dB (Fig 6: {residual_ol[k]:.1f} dB, reduction {reduction[k]:.1f} dB)"
                         for k, v in residual.items()) + f" (accept {RESIDUAL_TARGET_DB:g} +- {RESIDUAL_TOL_DB:g} dB)"),
@@ -309,7 +320,8 @@ def _fig8_table2(out_dir: Path, quick: bool) -> tuple[list[Claim], dict[str, Any
     metrics = {"scale_RPN": [R, P, N], "fs_outer_hz": FS_OUT, "floor_margin_db": floor, "residual_db": residual,
                "residual_open_loop_db": residual_ol, "reduction_db": reduction, "table_2": table,
                "paper_table_2": PAPER_TABLE_2, "noise_std_m": runs["complete"]["sigma"].tolist(),
-               "max_abs_u": max(r["max_abs_u"] for r in runs["complete"]["recs"])}
+               "max_abs_u": max(r["max_abs_u"] for r in runs["complete"]["recs"]),
+               "identified_model": {"floor_margin_db": floor_id, "residual_db": residual_id, "table_2_row": ident_row}}
     return claims, metrics, paths, runs["complete"]["recs"][0]
 
 
@@ -334,13 +346,11 @@ def _fig9(out_dir: Path, first: dict[str, Any], N: int) -> tuple[Claim, dict[str
                    "rms_v": float(np.sqrt(np.mean(seg_v ** 2)))}, path
 
 
-def _fig10(out_dir: Path, quick: bool, executor: Executor | None) -> tuple[list[Claim], dict[str, Any], Path]:
+def _fig10(out_dir: Path, quick: bool, executor: Executor | None, ident: dict[str, Any]) -> tuple[
+        list[Claim], dict[str, Any], Path]:
     from fblin.parallel import parallel_map
     from fblin.plotting.datadriven import robustness_figure
-    from fblin.reproduce.floren_ident import identify
-
     alphas, n_an, P, N, n_tr = _FIG10[quick]
-    ident = identify(*_FIG10_IDENT[quick], workers=2)
     models = {"proposed": ident["model"], "proposed, Table B.3": "complete"}
     ms = _excitation(n_an, P, N, RMS, seed=10, n_transient=n_tr)
     rng = np.random.default_rng(26)
@@ -488,9 +498,12 @@ def run(out_dir: str | Path, *, quick: bool = False, executor: Executor | None =
     """Run Figs 8-11, 13, Table 2, Fig 10 and §5; write metrics and figures into ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    c8, m8, p8, first = _fig8_table2(out, quick)
+    from fblin.reproduce.floren_ident import identify
+
+    ident = identify(*_IDENT_SCALE[quick], workers=2)
+    c8, m8, p8, first = _fig8_table2(out, quick, ident["model"])
     c9, m9, p9 = _fig9(out, first, _SCALE[quick][2])
-    c10, m10, p10 = _fig10(out, quick, executor)
+    c10, m10, p10 = _fig10(out, quick, executor, ident)
     c5, m5 = _beam()
     claims = tuple(c8 + [c9] + c10 + c5)
     metrics = {"quick": quick, "fig8_table2": m8, "fig9": m9, "fig10": m10, "section5": m5}
