@@ -41,7 +41,7 @@ Claims
       error), as the paper's Fig 10 uses its identified model; Table B.3 *as printed* (rounded to
       four digits) is run beside it at the smallest and largest :math:`\alpha` and reported --
       at paper scale it leaves -43 dB at alpha = 0 and -25 dB at 0.3 (the identified model:
-      -130 and -109 dB), worse than the classical law.  Claims: at
+      -130 and -109 dB), no better than the classical law (-53 and -25 dB).  Claims: at
       :math:`\alpha = 0` the classical law leaves more distortion; it degrades as
       :math:`\alpha` grows (largest :math:`\alpha` at least 6 dB worse than 0); this controller
       stays consistent (spread within 6 dB over all :math:`\alpha`).  Runs go through
