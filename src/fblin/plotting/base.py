@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 from ..exceptions import MissingDependencyError
 
-__all__ = ["new_figure"]
+__all__ = ["new_figure", "save_figure", "DPI"]
+
+#: resolution of every PNG the package writes
+DPI = 120
 
 
 def new_figure(figsize: tuple[float, float]) -> Any:
@@ -23,3 +27,11 @@ def new_figure(figsize: tuple[float, float]) -> Any:
         raise MissingDependencyError(
             f"fblin.plotting needs matplotlib ({exc}); install it with: pip install 'fblin[plot]'") from exc
     return Figure(figsize=figsize, layout="constrained")
+
+
+def save_figure(fig: Any, path: str | Path) -> Path:
+    """Write ``fig`` as a PNG at :data:`DPI`, creating the parent folders; return the path."""
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=DPI)
+    return out

@@ -20,18 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from .base import new_figure
+from .base import new_figure, save_figure
 
 __all__ = ["inputs_figure", "robustness_figure"]
-
-DPI = 120
-
-
-def _save(fig: Any, path: str | Path) -> Path:
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=DPI)
-    return out
 
 
 def inputs_figure(path: str | Path, t: Any, v: Any, u: Any, *, zoom: tuple[float, float], title: str = "") -> Path:
@@ -70,7 +61,7 @@ def inputs_figure(path: str | Path, t: Any, v: Any, u: Any, *, zoom: tuple[float
     right.set_title("close-up", fontsize="small")
     if title:
         fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def robustness_figure(path: str | Path, spectra: Mapping[tuple[float, str], Any], alphas: Sequence[float], *,
@@ -113,4 +104,4 @@ def robustness_figure(path: str | Path, spectra: Mapping[tuple[float, str], Any]
             ax.set_xlim(0.0, f_max)
         ax.legend(loc="upper right", fontsize="x-small", markerscale=3)
     axes[0].set_ylabel("level [dB]")
-    return _save(fig, path)
+    return save_figure(fig, path)

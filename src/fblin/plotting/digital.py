@@ -18,11 +18,10 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import DimensionError
-from .base import new_figure
+from .base import new_figure, save_figure
 
 __all__ = ["matching_orders_figure", "tracking_time_figure", "tracking_vs_delta_figure"]
 
-DPI = 120
 
 #: Colour of each scheme (the keys of fblin.digital's results).
 SCHEME_COLOUR: dict[str, str] = {"emulation": "tab:red", "emulation_zoh": "tab:orange", "redesign": "tab:blue",
@@ -39,8 +38,6 @@ TRACKING_LABEL: dict[str, str] = {"emulation": "emulation", "redesign": "redesig
                                   "corrected": "corrected $u_0 + \\delta u_1$"}
 
 
-
-
 def _style(scheme: str, labels: Mapping[str, str]) -> tuple[str, str]:
     return labels.get(scheme, scheme), SCHEME_COLOUR.get(scheme, "tab:gray")
 
@@ -50,14 +47,6 @@ def _no_minor_labels(ax: Any) -> None:
     from matplotlib.ticker import NullFormatter
 
     ax.xaxis.set_minor_formatter(NullFormatter())
-
-
-def _save(fig: Any, path: str | Path) -> Path:
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=DPI)
-    fig.clear()
-    return out
 
 
 def matching_orders_figure(path: str | Path, deltas: Any, errors: Mapping[str, Any],
@@ -111,7 +100,7 @@ def matching_orders_figure(path: str | Path, deltas: Any, errors: Mapping[str, A
         ax.legend(fontsize=7, loc="upper left")
     if title:
         fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def tracking_time_figure(path: str | Path, panels: Sequence[Mapping[str, Any]], *, title: str = "",
@@ -159,7 +148,7 @@ def tracking_time_figure(path: str | Path, panels: Sequence[Mapping[str, Any]], 
         bottom.legend(fontsize=7, loc="lower right")
     if title:
         fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def tracking_vs_delta_figure(path: str | Path, deltas: Any, max_error: Mapping[str, Any],
@@ -216,4 +205,4 @@ def tracking_vs_delta_figure(path: str | Path, deltas: Any, max_error: Mapping[s
     ax_r.legend(fontsize=7, loc="upper left")
     if title:
         fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path)

@@ -18,11 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from .base import new_figure
+from .base import new_figure, save_figure
 
 __all__ = ["distortion_figure"]
-
-DPI = 120
 
 
 def distortion_figure(analysis: Any, *, f_max: float | None = None, title: str = "",
@@ -67,7 +65,5 @@ def distortion_figure(analysis: Any, *, f_max: float | None = None, title: str =
     if title:
         ax.set_title(title)
     if save is not None:
-        out = Path(save)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(out, dpi=DPI)
+        save_figure(fig, save)
     return fig

@@ -17,11 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from .base import new_figure
+from .base import new_figure, save_figure
 
 __all__ = ["validation_figure"]
-
-DPI = 120
 
 
 def validation_figure(t: Any, y: Any, e_linear: Any, e_nonlinear: Any, spec_linear: Any, spec_nonlinear: Any, *,
@@ -69,7 +67,5 @@ def validation_figure(t: Any, y: Any, e_linear: Any, e_nonlinear: Any, spec_line
     ax2.legend(loc="upper right", fontsize="small", markerscale=3)
     ax2.grid(True, alpha=0.3)
     if save is not None:
-        out = Path(save)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(out, dpi=DPI)
+        save_figure(fig, save)
     return fig

@@ -21,18 +21,9 @@ from typing import Any
 
 import numpy as np
 
-from .base import new_figure
+from .base import new_figure, save_figure
 
 __all__ = ["uncertainty_figure", "tracking_figure", "phase_portrait_figure"]
-
-DPI = 120
-
-
-def _save(fig: Any, save: str | Path | None) -> None:
-    if save is not None:
-        out = Path(save)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(out, dpi=DPI)
 
 
 def uncertainty_figure(data: Any, weights: Mapping[str, np.ndarray], *, title: str = "",
@@ -68,7 +59,8 @@ def uncertainty_figure(data: Any, weights: Mapping[str, np.ndarray], *, title: s
     ax.grid(True, which="both", alpha=0.3)
     if title:
         ax.set_title(title)
-    _save(fig, save)
+    if save is not None:
+        save_figure(fig, save)
     return fig
 
 
@@ -107,7 +99,8 @@ def tracking_figure(runs: Sequence[Any], *, u_bound: float | None = None, title:
         ax.grid(True, alpha=0.3)
     if title:
         top.set_title(title)
-    _save(fig, save)
+    if save is not None:
+        save_figure(fig, save)
     return fig
 
 
@@ -136,5 +129,6 @@ def phase_portrait_figure(runs: Sequence[Any], *, title: str = "", save: str | P
     ax.grid(True, alpha=0.3)
     if title:
         ax.set_title(title)
-    _save(fig, save)
+    if save is not None:
+        save_figure(fig, save)
     return fig

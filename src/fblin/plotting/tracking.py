@@ -18,24 +18,13 @@ from typing import Any
 
 import numpy as np
 
-from .base import new_figure
+from .base import new_figure, save_figure
 
 __all__ = ["plot_state_tracking", "plot_log_error", "plot_gains"]
 
 #: resolution of the written PNGs
-DPI = 120
 
 _STYLES = ("-", "--", "-.", ":")
-
-
-
-
-def _save(fig: Any, path: str | Path) -> Path:
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(target, dpi=DPI)
-    fig.clear()
-    return target
 
 
 def plot_state_tracking(path: str | Path, t_ref: Any, x_ref: Any, runs: Mapping[str, tuple[Any, Any]], *,
@@ -68,7 +57,7 @@ def plot_state_tracking(path: str | Path, t_ref: Any, x_ref: Any, runs: Mapping[
         ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize="small")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_log_error(path: str | Path, runs: Mapping[str, tuple[Any, Any]], *, floor: float = 1e-30,
@@ -111,7 +100,7 @@ def plot_log_error(path: str | Path, runs: Mapping[str, tuple[Any, Any]], *, flo
         ax.set_title(title)
     ax.grid(True, which="major", alpha=0.3)
     ax.legend(loc="best", fontsize="small")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_gains(path: str | Path, t: Any, gains: Mapping[str, Any], *, names: Sequence[str] | None = None,
@@ -154,4 +143,4 @@ def plot_gains(path: str | Path, t: Any, gains: Mapping[str, Any], *, names: Seq
     axes[0][0].legend(loc="best", fontsize="small")
     if title:
         fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
